@@ -1,0 +1,21 @@
+//! Shared pieces of the hardsoft engines.
+//!
+//! Data flows one way: [`scene::Scene`] → [`state::State`] (the shared
+//! initial state, [`lattice`] + velocities, thermalized by the ED engine) →
+//! an [`engine::Engine`] → time series. Engines depend on this crate, never
+//! on each other, and never on validation or plotting.
+
+pub mod engine;
+pub mod geometry;
+pub mod lattice;
+pub mod scene;
+pub mod state;
+pub mod theory;
+
+/// A `D`-dimensional vector of `f64`; `D ∈ {2, 3}`.
+pub type Vector<const D: usize> = nalgebra::SVector<f64, D>;
+
+pub use engine::{Engine, EngineError, Target};
+pub use geometry::PeriodicBox;
+pub use scene::{Scene, SceneError};
+pub use state::State;

@@ -1,0 +1,476 @@
+//! The scene: what to simulate, described in TOML. Unknown keys are refused;
+//! every value is checked with a message that names the field, the value and
+//! the allowed range.
+
+use crate::{lattice, theory, PeriodicBox};
+use serde::{Deserialize, Serialize};
+
+/// An engine a scene can ask for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EngineKind {
+    Ed,
+    Md,
+    Lammps,
+    Liggghts,
+}
+
+impl EngineKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            EngineKind::Ed => "ed",
+            EngineKind::Md => "md",
+            EngineKind::Lammps => "lammps",
+            EngineKind::Liggghts => "liggghts",
+        }
+    }
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn one_u64() -> u64 {
+    1
+}
+fn ed_only() -> Vec<EngineKind> {
+    vec![EngineKind::Ed]
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// One line shown by `hardsoft scenes`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+    pub dim: usize,
+    pub particles: usize,
+    pub volume_fraction: f64,
+    /// Normal restitution `r`, `0 ≤ r ≤ 1`.
+    pub restitution: f64,
+    #[serde(default = "one_u64")]
+    pub seed: u64,
+    /// Initial granular temperature `T0`.
+    #[serde(default = "one")]
+    pub temperature: f64,
+    /// Particle diameter `σ`.
+    #[serde(default = "one")]
+    pub diameter: f64,
+    /// Particle mass `m`.
+    #[serde(default = "one")]
+    pub mass: f64,
+    #[serde(default = "ed_only")]
+    pub engines: Vec<EngineKind>,
+    #[serde(default)]
+    pub init: Init,
+    pub stop: Stop,
+    #[serde(default)]
+    pub ed: EdSection,
+    #[serde(default)]
+    pub md: MdSection,
+    #[serde(default)]
+    pub output: Output,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Init {
+    /// Elastic collisions per particle before the run (Sec. 2.1).
+    #[serde(default = "default_thermalize")]
+    pub thermalize_collisions: f64,
+}
+fn default_thermalize() -> f64 {
+    100.0
+}
+impl Default for Init {
+    fn default() -> Self {
+        Self { thermalize_collisions: default_thermalize() }
+    }
+}
+
+/// Exactly one stop condition.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stop {
+    /// Scaled time of Eq. (4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tau: Option<f64>,
+    /// Collisions per particle, `2C/N`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub collisions: Option<f64>,
+    /// Simulated time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<f64>,
+}
+
+/// The resolved stop condition.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StopAt {
+    /// Simulated time (from `time` or `tau`).
+    Time(f64),
+    /// Total binary collisions.
+    Collisions(u64),
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EdSection {
+    /// `t_c` of the TC model (Sec. 2.4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_time: Option<f64>,
+    /// `t_c / t_E(0)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tau_c0: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MdSection {
+    /// Duration `t_c` of one binary contact.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_time: Option<f64>,
+    /// `t_c / t_E(0)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tau_c0: Option<f64>,
+    /// Steps per contact duration (default 50 when `dt` is not given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steps_per_contact: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    /// Clamp the contact force to `F ≥ 0` (no attraction at the end of a contact).
+    #[serde(default)]
+    pub clamp: bool,
+    /// Largest overlap, in σ, before a run is stopped as unphysical.
+    #[serde(default = "default_max_overlap")]
+    pub max_overlap: f64,
+}
+fn default_max_overlap() -> f64 {
+    0.5
+}
+impl Default for MdSection {
+    fn default() -> Self {
+        Self { contact_time: None, tau_c0: None, steps_per_contact: None, dt: None, clamp: false, max_overlap: 0.5 }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Spacing {
+    Log,
+    Linear,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// Rows in the time series, start and stop included.
+    #[serde(default = "default_samples")]
+    pub samples: usize,
+    /// `log`: log-spaced in `1 + τ` (in `1 + t/t_E(0)` when r = 1, in
+    /// `1 + collisions per particle` for a collision stop); `linear`.
+    #[serde(default = "default_spacing")]
+    pub spacing: Spacing,
+}
+fn default_samples() -> usize {
+    200
+}
+fn default_spacing() -> Spacing {
+    Spacing::Log
+}
+impl Default for Output {
+    fn default() -> Self {
+        Self { samples: default_samples(), spacing: default_spacing() }
+    }
+}
+
+/// A scene that cannot run: which field, its value, and what is allowed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SceneError {
+    #[error("scene file: {0}")]
+    Parse(String),
+    #[error("`{field} = {value}` {reason}")]
+    Invalid { field: String, value: String, reason: String },
+}
+
+fn invalid(field: &str, value: impl std::fmt::Display, reason: impl Into<String>) -> SceneError {
+    SceneError::Invalid { field: field.into(), value: value.to_string(), reason: reason.into() }
+}
+
+/// Largest particle count a scene may ask for (memory of one state file).
+pub const MAX_PARTICLES: usize = 100_000_000;
+
+impl Scene {
+    /// Parses and checks a scene.
+    pub fn from_toml(text: &str) -> Result<Self, SceneError> {
+        let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse(e.to_string().trim_end().to_string()))?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// The resolved scene, defaults filled in, as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scene always serialises")
+    }
+
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let finite = |field: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(invalid(field, v, "must be a finite number"))
+            }
+        };
+        if self.dim != 2 && self.dim != 3 {
+            return Err(invalid("dim", self.dim, "must be 2 or 3"));
+        }
+        if self.particles < 2 {
+            return Err(invalid("particles", self.particles, "must be at least 2"));
+        }
+        if self.particles > MAX_PARTICLES {
+            return Err(invalid(
+                "particles",
+                self.particles,
+                format!("is above the supported maximum ({MAX_PARTICLES})"),
+            ));
+        }
+        for (field, v) in [("temperature", self.temperature), ("diameter", self.diameter), ("mass", self.mass)] {
+            finite(field, v)?;
+            if v <= 0.0 {
+                return Err(invalid(field, v, "must be positive"));
+            }
+        }
+        finite("restitution", self.restitution)?;
+        if !(0.0..=1.0).contains(&self.restitution) {
+            return Err(invalid("restitution", self.restitution, "must lie in [0, 1]"));
+        }
+        finite("volume_fraction", self.volume_fraction)?;
+        let nu_cap = if self.dim == 2 { 0.9069 } else { 0.7405 };
+        if self.volume_fraction <= 0.0 {
+            return Err(invalid("volume_fraction", self.volume_fraction, "must be positive"));
+        }
+        if self.volume_fraction >= nu_cap {
+            return Err(invalid(
+                "volume_fraction",
+                self.volume_fraction,
+                format!(
+                    "is above the densest start this generator can make in {}D ({nu_cap:.2}, close packing)",
+                    self.dim
+                ),
+            ));
+        }
+        if let Err(e) = lattice::choose(self.dim, self.particles, self.diameter, &self.pbox()) {
+            return Err(invalid(
+                "volume_fraction",
+                self.volume_fraction,
+                format!(
+                    "is above the densest start this generator can make in {}D for {} particles ({:.3}, {} lattice)",
+                    self.dim,
+                    self.particles,
+                    e.densest_volume_fraction,
+                    e.best.describe(self.particles)
+                ),
+            ));
+        }
+        if self.pbox().length <= self.diameter {
+            return Err(invalid("volume_fraction", self.volume_fraction, "leaves a box no wider than one particle"));
+        }
+        if self.engines.is_empty() {
+            return Err(invalid("engines", "[]", "must name at least one of \"ed\", \"md\", \"lammps\", \"liggghts\""));
+        }
+        for (i, e) in self.engines.iter().enumerate() {
+            if self.engines[..i].contains(e) {
+                return Err(invalid(
+                    "engines",
+                    format!("{:?}", self.engine_names()),
+                    format!("names \"{}\" twice", e.name()),
+                ));
+            }
+        }
+        let t = self.init.thermalize_collisions;
+        finite("init.thermalize_collisions", t)?;
+        if t < 0.0 {
+            return Err(invalid("init.thermalize_collisions", t, "must be zero or positive"));
+        }
+        self.validate_stop()?;
+        self.validate_ed()?;
+        self.validate_md()?;
+        if self.output.samples < 2 || self.output.samples > 1_000_000 {
+            return Err(invalid(
+                "output.samples",
+                self.output.samples,
+                "must lie in [2, 1000000] (start and stop are always sampled)",
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_stop(&self) -> Result<(), SceneError> {
+        let s = &self.stop;
+        let given: Vec<&str> = [("tau", s.tau), ("collisions", s.collisions), ("time", s.time)]
+            .iter()
+            .filter_map(|(k, v)| v.map(|_| *k))
+            .collect();
+        if given.len() != 1 {
+            return Err(invalid(
+                "stop",
+                format!("{{{}}}", given.join(", ")),
+                "must give exactly one of `tau`, `collisions`, `time`",
+            ));
+        }
+        for (field, v) in [("stop.tau", s.tau), ("stop.collisions", s.collisions), ("stop.time", s.time)] {
+            if let Some(v) = v {
+                if !v.is_finite() || v <= 0.0 {
+                    return Err(invalid(field, v, "must be a positive finite number"));
+                }
+            }
+        }
+        if let Some(tau) = s.tau {
+            if self.restitution == 1.0 {
+                return Err(invalid(
+                    "stop.tau",
+                    tau,
+                    "is not defined for restitution = 1 (λ = 1 − r² = 0): stop by `time` or `collisions`",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_ed(&self) -> Result<(), SceneError> {
+        let e = &self.ed;
+        if e.contact_time.is_some() && e.tau_c0.is_some() {
+            return Err(invalid("ed", "{contact_time, tau_c0}", "give `contact_time` or `tau_c0`, not both"));
+        }
+        for (field, v) in [("ed.contact_time", e.contact_time), ("ed.tau_c0", e.tau_c0)] {
+            if let Some(v) = v {
+                if !v.is_finite() || v < 0.0 {
+                    return Err(invalid(field, v, "must be zero or a positive finite number"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_md(&self) -> Result<(), SceneError> {
+        let m = &self.md;
+        let needs_md = self.engines.iter().any(|e| *e != EngineKind::Ed);
+        if m.contact_time.is_some() && m.tau_c0.is_some() {
+            return Err(invalid("md", "{contact_time, tau_c0}", "give `contact_time` or `tau_c0`, not both"));
+        }
+        if m.steps_per_contact.is_some() && m.dt.is_some() {
+            return Err(invalid("md", "{steps_per_contact, dt}", "give `steps_per_contact` or `dt`, not both"));
+        }
+        for (field, v) in [
+            ("md.contact_time", m.contact_time),
+            ("md.tau_c0", m.tau_c0),
+            ("md.steps_per_contact", m.steps_per_contact),
+            ("md.dt", m.dt),
+        ] {
+            if let Some(v) = v {
+                if !v.is_finite() || v <= 0.0 {
+                    return Err(invalid(field, v, "must be a positive finite number"));
+                }
+            }
+        }
+        if !m.max_overlap.is_finite() || m.max_overlap <= 0.0 || m.max_overlap >= 1.0 {
+            return Err(invalid("md.max_overlap", m.max_overlap, "must lie in (0, 1) (a fraction of σ)"));
+        }
+        if needs_md {
+            if m.contact_time.is_none() && m.tau_c0.is_none() {
+                return Err(invalid(
+                    "md",
+                    "{}",
+                    "soft spheres need a contact duration: give `contact_time` or `tau_c0`",
+                ));
+            }
+            if self.restitution == 0.0 {
+                return Err(invalid(
+                    "restitution",
+                    0.0,
+                    "cannot be used with soft spheres: r = 0 is overdamped, no finite contact time exists (k and γ grow with ln² r); use r > 0",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn engine_names(&self) -> Vec<&'static str> {
+        self.engines.iter().map(|e| e.name()).collect()
+    }
+
+    pub fn has_engine(&self, kind: EngineKind) -> bool {
+        self.engines.contains(&kind)
+    }
+
+    pub fn pbox(&self) -> PeriodicBox {
+        PeriodicBox::for_volume_fraction(self.dim, self.particles, self.diameter, self.volume_fraction)
+    }
+
+    /// `t_E(0)` of Eq. (5) at the start.
+    pub fn enskog_time0(&self) -> f64 {
+        theory::enskog_time(self.dim, self.volume_fraction, self.diameter, self.temperature, self.mass)
+    }
+
+    /// `t_c` of the TC model (0 when not given).
+    pub fn ed_contact_time(&self) -> f64 {
+        self.ed.contact_time.or(self.ed.tau_c0.map(|x| x * self.enskog_time0())).unwrap_or(0.0)
+    }
+
+    /// Soft-sphere contact duration, when the scene gives one.
+    pub fn md_contact_time(&self) -> Option<f64> {
+        self.md.contact_time.or(self.md.tau_c0.map(|x| x * self.enskog_time0()))
+    }
+
+    /// Soft-sphere step: `dt`, or `t_c / steps_per_contact` (default 50).
+    pub fn md_dt(&self) -> Option<f64> {
+        self.md.dt.or(self.md_contact_time().map(|tc| tc / self.md.steps_per_contact.unwrap_or(50.0)))
+    }
+
+    /// Scaled time τ at simulated time `t` (None for r = 1).
+    pub fn scaled_time(&self, t: f64) -> Option<f64> {
+        theory::scaled_time(self.dim, self.restitution, self.enskog_time0(), t)
+    }
+
+    pub fn stop_at(&self) -> StopAt {
+        let s = &self.stop;
+        if let Some(t) = s.time {
+            StopAt::Time(t)
+        } else if let Some(tau) = s.tau {
+            StopAt::Time(theory::time_from_scaled(self.dim, self.restitution, self.enskog_time0(), tau))
+        } else {
+            let c = s.collisions.expect("validated: one stop condition");
+            StopAt::Collisions(self.collisions_total(c))
+        }
+    }
+
+    /// Binary collisions for `per_particle` collisions per particle: `C = c N / 2`.
+    pub fn collisions_total(&self, per_particle: f64) -> u64 {
+        (per_particle * self.particles as f64 / 2.0).round() as u64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+dim = 3
+particles = 1000
+volume_fraction = 0.25
+restitution = 0.99
+[stop]
+tau = 10.0
+"#;
+
+    #[test]
+    fn minimal_scene_gets_defaults() {
+        let s = Scene::from_toml(GOOD).unwrap();
+        assert_eq!(s.seed, 1);
+        assert_eq!(s.temperature, 1.0);
+        assert_eq!(s.engines, vec![EngineKind::Ed]);
+        assert_eq!(s.init.thermalize_collisions, 100.0);
+        assert_eq!(s.output.samples, 200);
+        assert_eq!(s.ed_contact_time(), 0.0);
+        // the resolved form parses back to the same scene
+        assert_eq!(Scene::from_toml(&s.to_toml()).unwrap(), s);
+    }
+}

@@ -1,0 +1,1 @@
+//! Event-driven hard spheres with the TC model.

@@ -1,0 +1,1 @@
+//! Time-stepped soft spheres with a linear spring-dashpot contact.

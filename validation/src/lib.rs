@@ -1,0 +1,1 @@
+//! Runs scenes, compares with theory and references.
