@@ -1,1 +1,12 @@
-//! Event-driven hard spheres with the TC model.
+//! Event-driven hard spheres with the TC model (Sec. 2.4 of the seed).
+//!
+//! [`EdEngine`] implements [`hardsoft_core::Engine`]; [`init`] is the shared
+//! initial-state generator (lattice, Maxwellian velocities, elastic
+//! thermalization run) that every engine starts from.
+
+pub mod collision;
+pub mod engine;
+pub mod init;
+pub mod queue;
+
+pub use engine::{EdConfig, EdCounters, EdEngine};

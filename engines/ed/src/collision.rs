@@ -1,0 +1,109 @@
+//! Pair kernels: the next contact of two spheres (Eq. 2) and the collision
+//! rule (Eq. 1).
+
+use hardsoft_core::Vector;
+
+/// Time from now until `|r12 + v12 t| = σ + g t`, with `r12 = r2 − r1`,
+/// `v12 = v2 − v1` (minimum image) and diameter growth rate `g` (zero except
+/// while compressing). `None` when the pair never meets.
+///
+/// Eq. (2) in the form `t = c / (−b + √Δ)`, which avoids the cancellation of
+/// the textbook root for grazing or nearly touching pairs. A pair that
+/// overlaps through round-off collides now if approaching, never if receding.
+#[inline(always)]
+pub fn pair_time<const D: usize>(r12: &Vector<D>, v12: &Vector<D>, sigma: f64, growth: f64) -> Option<f64> {
+    let b = r12.dot(v12);
+    if growth == 0.0 {
+        if b >= 0.0 {
+            return None;
+        }
+        let c = r12.norm_squared() - sigma * sigma;
+        if c <= 0.0 {
+            return Some(0.0);
+        }
+        let v2 = v12.norm_squared();
+        let disc = b * b - v2 * c;
+        if disc < 0.0 {
+            return None;
+        }
+        Some(c / (disc.sqrt() - b))
+    } else {
+        // (v² − g²) t² + 2 (b − σ g) t + (r² − σ²) = 0, smallest positive root.
+        let a = v12.norm_squared() - growth * growth;
+        let bb = b - sigma * growth;
+        let c = r12.norm_squared() - sigma * sigma;
+        if c <= 0.0 {
+            return (bb < 0.0).then_some(0.0);
+        }
+        if a > 0.0 && bb >= 0.0 {
+            return None;
+        }
+        let disc = bb * bb - a * c;
+        if disc < 0.0 {
+            return None;
+        }
+        let den = disc.sqrt() - bb;
+        (den > 0.0).then(|| c / den)
+    }
+}
+
+/// The velocity change of a collision.
+pub struct CollisionOutcome<const D: usize> {
+    /// Subtract from particle 1, add to particle 2.
+    pub dv: Vector<D>,
+}
+
+/// Eq. (1): `v1' = v1 − (1+r)/2 (k̂·(v1−v2)) k̂`, `v2' = v2 + …`, with `k̂`
+/// from 1 to 2. With diameter growth `g` the normal separation speed after
+/// an elastic contact is `2g − u` instead of `−u`.
+#[inline(always)]
+pub fn collide<const D: usize>(
+    r12: &Vector<D>,
+    v1: &Vector<D>,
+    v2: &Vector<D>,
+    restitution: f64,
+    growth: f64,
+) -> CollisionOutcome<D> {
+    let k = r12 / r12.norm();
+    let q = k.dot(&(v1 - v2));
+    CollisionOutcome { dv: k * (0.5 * (1.0 + restitution) * q + growth) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn head_on_time() {
+        let t = pair_time(&Vector::<3>::new(3.0, 0.0, 0.0), &Vector::<3>::new(-1.0, 0.0, 0.0), 1.0, 0.0).unwrap();
+        assert_relative_eq!(t, 2.0, max_relative = 1e-15);
+    }
+
+    #[test]
+    fn grazing_time_is_accurate() {
+        // Impact parameter just below σ: the textbook root loses digits.
+        let bpar = 1.0 - 1e-12;
+        let r12 = Vector::<2>::new(1e4, bpar);
+        let v12 = Vector::<2>::new(-1.0, 0.0);
+        let t = pair_time(&r12, &v12, 1.0, 0.0).unwrap();
+        let exact = 1e4 - (1.0 - bpar * bpar).sqrt();
+        assert_relative_eq!(t, exact, max_relative = 1e-14);
+        assert!(pair_time(&Vector::<2>::new(1e4, 1.0 + 1e-9), &v12, 1.0, 0.0).is_none());
+    }
+
+    #[test]
+    fn overlap_rules() {
+        let r12 = Vector::<3>::new(0.999, 0.0, 0.0);
+        assert_eq!(pair_time(&r12, &Vector::<3>::new(-1.0, 0.0, 0.0), 1.0, 0.0), Some(0.0));
+        assert_eq!(pair_time(&r12, &Vector::<3>::new(1.0, 0.0, 0.0), 1.0, 0.0), None);
+    }
+
+    #[test]
+    fn growing_pair_meets_even_when_receding_slowly() {
+        let r12 = Vector::<3>::new(2.0, 0.0, 0.0);
+        let t = pair_time(&r12, &Vector::<3>::new(0.1, 0.0, 0.0), 1.0, 0.5).unwrap();
+        // 2 + 0.1 t = 1 + 0.5 t
+        assert_relative_eq!(t, 2.5, max_relative = 1e-14);
+    }
+}

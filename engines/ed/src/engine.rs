@@ -1,0 +1,584 @@
+//! The event-driven engine: hard spheres in a periodic box, cell lists with
+//! cell-crossing events, one pending event per particle kept in a tournament
+//! tree, lazy invalidation by collision counters, particle-local clocks.
+
+use crate::collision::{collide, pair_time, CollisionOutcome};
+use crate::queue::Tournament;
+use hardsoft_core::{Engine, EngineError, PeriodicBox, State, Target, Vector};
+
+/// No partner: the pending event is a cell crossing (or nothing).
+const NONE: u32 = u32::MAX;
+
+/// How many back-to-back collisions of one particle, each following the
+/// previous within [`RAPID_FRACTION`] of the mean free time, count as
+/// inelastic collapse. A gas never shows this: a recollision that soon has a
+/// probability of order `RAPID_FRACTION` per collision.
+const RAPID_LIMIT: u32 = 1000;
+const RAPID_FRACTION: f64 = 1e-10;
+
+/// Parameters of the collision rule.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EdConfig {
+    /// Normal restitution `r` of Eq. (1).
+    pub restitution: f64,
+    /// `t_c` of the TC model: a collision is elastic if either partner
+    /// collided less than `t_c` before (Sec. 2.4). Zero switches TC off.
+    pub contact_time: f64,
+}
+
+/// Event counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EdCounters {
+    /// Binary collisions.
+    pub collisions: u64,
+    /// Collisions made elastic by the TC rule.
+    pub tc_elastic: u64,
+    /// Cell crossings.
+    pub crossings: u64,
+    /// Events found outdated when they came due.
+    pub stale: u64,
+}
+
+pub struct EdEngine<const D: usize> {
+    pbox: PeriodicBox,
+    length: f64,
+    mass: f64,
+    config: EdConfig,
+    /// Contact diameter `σ(t) = sigma_ref + growth (t − t_ref)`; growth is
+    /// non-zero only while the initial-state generator compresses.
+    sigma_ref: f64,
+    growth: f64,
+    t_ref: f64,
+
+    // Per particle, struct of arrays.
+    /// Position at the particle's own clock `t_local` (delayed state).
+    pos: Vec<Vector<D>>,
+    vel: Vec<Vector<D>>,
+    t_local: Vec<f64>,
+    /// Collisions of this particle; also the validity stamp of predictions.
+    count: Vec<u64>,
+    /// Time of the last collision (TC model, collapse detection).
+    last_collision: Vec<f64>,
+    rapid: Vec<u32>,
+    cell: Vec<u32>,
+    /// Best predicted collision: time, partner, partner's count then.
+    coll_time: Vec<f64>,
+    coll_partner: Vec<u32>,
+    coll_stamp: Vec<u64>,
+    /// Next cell crossing: time and direction (`2·axis + (1 if +)`).
+    cross_time: Vec<f64>,
+    cross_dir: Vec<u8>,
+
+    // Cells: doubly linked lists.
+    ncell: usize,
+    cell_width: f64,
+    head: Vec<u32>,
+    next: Vec<u32>,
+    prev: Vec<u32>,
+    offsets: Vec<[isize; D]>,
+    /// Image shifts checked per pair: only the minimum image unless the box
+    /// is narrower than two diameters.
+    images: Vec<Vector<D>>,
+
+    queue: Tournament,
+    time: f64,
+    counters: EdCounters,
+    rapid_dt: f64,
+}
+
+impl<const D: usize> EdEngine<D> {
+    pub fn new(state: &State<D>, config: EdConfig) -> Result<Self, EngineError> {
+        Self::with_growth(state, config, state.diameter, 0.0)
+    }
+
+    /// An engine whose diameters grow from `diameter0` at rate `growth`
+    /// (Lubachevsky–Stillinger compression); cells are sized for the
+    /// state's final diameter.
+    pub fn with_growth(state: &State<D>, config: EdConfig, diameter0: f64, growth: f64) -> Result<Self, EngineError> {
+        let n = state.len();
+        if n < 2 {
+            return Err(EngineError::Config(format!("need at least 2 particles, got {n}")));
+        }
+        if !(0.0..=1.0).contains(&config.restitution) {
+            return Err(EngineError::Config(format!("restitution = {} must lie in [0, 1]", config.restitution)));
+        }
+        if !(config.contact_time >= 0.0 && config.contact_time.is_finite()) {
+            return Err(EngineError::Config(format!("contact_time = {} must be ≥ 0", config.contact_time)));
+        }
+        let length = state.pbox.length;
+        let sigma_max = state.diameter.max(diameter0);
+        if length <= sigma_max {
+            return Err(EngineError::Config(format!("box length {length} must exceed the diameter {sigma_max}")));
+        }
+        let ncell = (length / sigma_max).floor() as usize;
+        // Fewer than three cells per side would make neighbour cells repeat.
+        let ncell = if ncell < 3 { 1 } else { ncell.min(1 << 10) };
+        let images = if length < 2.0 * sigma_max {
+            hardsoft_core::state::neighbour_offsets::<D>(3)
+                .into_iter()
+                .map(|o| Vector::<D>::from_fn(|k, _| o[k] as f64 * length))
+                .collect()
+        } else {
+            vec![Vector::<D>::zeros()]
+        };
+        let ncells = ncell.pow(D as u32);
+        let mut e = Self {
+            pbox: state.pbox,
+            length,
+            mass: state.mass,
+            config,
+            sigma_ref: diameter0,
+            growth,
+            t_ref: state.time,
+            pos: state.positions.iter().map(|x| state.pbox.wrap(*x)).collect(),
+            vel: state.velocities.clone(),
+            t_local: vec![state.time; n],
+            count: vec![0; n],
+            last_collision: vec![f64::NEG_INFINITY; n],
+            rapid: vec![0; n],
+            cell: vec![0; n],
+            coll_time: vec![f64::INFINITY; n],
+            coll_partner: vec![NONE; n],
+            coll_stamp: vec![0; n],
+            cross_time: vec![f64::INFINITY; n],
+            cross_dir: vec![0; n],
+            ncell,
+            cell_width: length / ncell as f64,
+            head: vec![NONE; ncells],
+            next: vec![NONE; n],
+            prev: vec![NONE; n],
+            offsets: hardsoft_core::state::neighbour_offsets::<D>(ncell),
+            images,
+            queue: Tournament::new(n),
+            time: state.time,
+            counters: EdCounters::default(),
+            rapid_dt: 0.0,
+        };
+        for i in 0..n {
+            let c = e.cell_of(&e.pos[i]);
+            e.cell[i] = c as u32;
+            e.insert(i, c);
+        }
+        e.update_rapid_dt();
+        e.predict_all();
+        Ok(e)
+    }
+
+    pub fn config(&self) -> EdConfig {
+        self.config
+    }
+
+    pub fn counters(&self) -> EdCounters {
+        self.counters
+    }
+
+    /// Time of each particle's last collision (−∞ if none).
+    pub fn last_collision_times(&self) -> &[f64] {
+        &self.last_collision
+    }
+
+    /// Contact diameter now.
+    pub fn diameter(&self) -> f64 {
+        self.sigma_at(self.time)
+    }
+
+    /// Largest overlap over σ among all pairs now (negative if none touch).
+    pub fn max_overlap(&self) -> f64 {
+        self.state().max_overlap()
+    }
+
+    /// Multiplies every velocity by `factor` (e.g. to restore `T0` after a
+    /// compression) and predicts every event anew.
+    pub fn scale_velocities(&mut self, factor: f64) {
+        self.synchronise();
+        for v in &mut self.vel {
+            *v *= factor;
+        }
+        self.predict_all();
+    }
+
+    /// Stops the diameter growth at the current diameter.
+    pub fn stop_growth(&mut self) {
+        self.synchronise();
+        self.sigma_ref = self.sigma_at(self.time);
+        self.t_ref = self.time;
+        self.growth = 0.0;
+        self.predict_all();
+    }
+
+    #[inline(always)]
+    fn sigma_at(&self, t: f64) -> f64 {
+        self.sigma_ref + self.growth * (t - self.t_ref)
+    }
+
+    fn cell_of(&self, x: &Vector<D>) -> usize {
+        let mut c = 0;
+        for k in (0..D).rev() {
+            let ck = ((x[k] / self.cell_width) as usize).min(self.ncell - 1);
+            c = c * self.ncell + ck;
+        }
+        c
+    }
+
+    fn cell_coords(&self, c: usize) -> [usize; D] {
+        let mut out = [0; D];
+        let mut rest = c;
+        for o in out.iter_mut() {
+            *o = rest % self.ncell;
+            rest /= self.ncell;
+        }
+        out
+    }
+
+    fn cell_index(&self, coords: &[usize; D]) -> usize {
+        coords.iter().rev().fold(0, |c, &ck| c * self.ncell + ck)
+    }
+
+    fn insert(&mut self, i: usize, c: usize) {
+        let h = self.head[c];
+        self.next[i] = h;
+        self.prev[i] = NONE;
+        if h != NONE {
+            self.prev[h as usize] = i as u32;
+        }
+        self.head[c] = i as u32;
+    }
+
+    fn remove(&mut self, i: usize, c: usize) {
+        let (p, n) = (self.prev[i], self.next[i]);
+        if p != NONE {
+            self.next[p as usize] = n;
+        } else {
+            self.head[c] = n;
+        }
+        if n != NONE {
+            self.prev[n as usize] = p;
+        }
+    }
+
+    /// Moves particle `i` along its straight path to time `t`.
+    #[inline(always)]
+    fn advance_particle(&mut self, i: usize, t: f64) {
+        let dt = t - self.t_local[i];
+        self.pos[i] += self.vel[i] * dt;
+        self.t_local[i] = t;
+    }
+
+    #[inline(always)]
+    fn position_at(&self, i: usize, t: f64) -> Vector<D> {
+        self.pos[i] + self.vel[i] * (t - self.t_local[i])
+    }
+
+    /// Brings every particle's clock to now and wraps positions into the box.
+    fn synchronise(&mut self) {
+        let t = self.time;
+        for i in 0..self.pos.len() {
+            self.advance_particle(i, t);
+            if self.ncell == 1 {
+                self.pos[i] = self.pbox.wrap(self.pos[i]);
+            }
+        }
+    }
+
+    fn update_rapid_dt(&mut self) {
+        let n = self.vel.len() as f64;
+        let t = self.mass * self.vel.iter().map(|v| v.norm_squared()).sum::<f64>() / (D as f64 * n);
+        let free = if t > 0.0 { self.sigma_at(self.time) / (t / self.mass).sqrt() } else { f64::INFINITY };
+        self.rapid_dt = RAPID_FRACTION * free;
+    }
+
+    fn predict_all(&mut self) {
+        let n = self.pos.len();
+        for i in 0..n {
+            self.coll_time[i] = f64::INFINITY;
+            self.coll_partner[i] = NONE;
+        }
+        for i in 0..n {
+            self.cross_time[i] = self.crossing(i);
+            self.scan(i, None);
+            self.schedule(i);
+        }
+    }
+
+    #[inline(always)]
+    fn schedule(&mut self, i: usize) {
+        let t = self.coll_time[i].min(self.cross_time[i]);
+        self.queue.update(i, t);
+    }
+
+    /// Time and direction of the next cell crossing of `i` (from its clock).
+    fn crossing(&mut self, i: usize) -> f64 {
+        if self.ncell == 1 {
+            return f64::INFINITY;
+        }
+        let coords = self.cell_coords(self.cell[i] as usize);
+        let (x, v) = (self.pos[i], self.vel[i]);
+        let mut best = f64::INFINITY;
+        let mut dir = 0u8;
+        for k in 0..D {
+            let t = if v[k] > 0.0 {
+                ((coords[k] + 1) as f64 * self.cell_width - x[k]) / v[k]
+            } else if v[k] < 0.0 {
+                (coords[k] as f64 * self.cell_width - x[k]) / v[k]
+            } else {
+                f64::INFINITY
+            };
+            if t < best {
+                best = t;
+                dir = (2 * k + usize::from(v[k] > 0.0)) as u8;
+            }
+        }
+        self.cross_dir[i] = dir;
+        self.t_local[i] + best.max(0.0)
+    }
+
+    /// Looks for the earliest collision of `i` with the particles of the
+    /// neighbour cells (all `3^D`, or only the slab entered along `entered`
+    /// after a crossing), from the current time; keeps the best in `i`'s
+    /// slot and tells the partner if it beats the partner's own.
+    fn scan(&mut self, i: usize, entered: Option<(usize, isize)>) {
+        let now = self.time;
+        let xi = self.position_at(i, now);
+        let vi = self.vel[i];
+        let sigma = self.sigma_at(now);
+        let coords = self.cell_coords(self.cell[i] as usize);
+        let mut best = self.coll_time[i];
+        let mut partner = NONE;
+        for o in 0..self.offsets.len() {
+            let off = self.offsets[o];
+            if let Some((axis, sign)) = entered {
+                if off[axis] != sign {
+                    continue;
+                }
+            }
+            let mut nc = [0usize; D];
+            for k in 0..D {
+                nc[k] = (coords[k] as isize + off[k]).rem_euclid(self.ncell as isize) as usize;
+            }
+            let mut j = self.head[self.cell_index(&nc)];
+            while j != NONE {
+                let ju = j as usize;
+                if ju != i {
+                    let r12 = self.pbox.minimum_image(self.position_at(ju, now) - xi);
+                    let v12 = self.vel[ju] - vi;
+                    for shift in &self.images {
+                        if let Some(dt) = pair_time(&(r12 + shift), &v12, sigma, self.growth) {
+                            let t = now + dt;
+                            if t < best {
+                                best = t;
+                                partner = j;
+                            }
+                        }
+                    }
+                }
+                j = self.next[ju];
+            }
+        }
+        if partner != NONE {
+            let p = partner as usize;
+            self.coll_time[i] = best;
+            self.coll_partner[i] = partner;
+            self.coll_stamp[i] = self.count[p];
+            if best < self.coll_time[p] {
+                self.coll_time[p] = best;
+                self.coll_partner[p] = i as u32;
+                self.coll_stamp[p] = self.count[i];
+                self.schedule(p);
+            }
+        }
+    }
+
+    /// Forgets `i`'s collision prediction and finds its next events anew.
+    fn repredict(&mut self, i: usize) {
+        self.coll_time[i] = f64::INFINITY;
+        self.coll_partner[i] = NONE;
+        self.advance_particle(i, self.time);
+        self.cross_time[i] = self.crossing(i);
+        self.scan(i, None);
+        self.schedule(i);
+    }
+
+    /// Processes the next event if it is due by `t_max`; returns false when
+    /// the next event lies beyond.
+    fn step(&mut self, t_max: f64) -> Result<bool, EngineError> {
+        let (i, t) = self.queue.min();
+        if t > t_max {
+            return Ok(false);
+        }
+        if self.cross_time[i] <= self.coll_time[i] {
+            self.time = t;
+            self.cell_crossing(i, t);
+            return Ok(true);
+        }
+        let j = self.coll_partner[i] as usize;
+        if self.coll_stamp[i] != self.count[j] {
+            self.counters.stale += 1;
+            self.repredict(i);
+            return Ok(true);
+        }
+        self.time = t;
+        self.binary_collision(i, j, t)?;
+        Ok(true)
+    }
+
+    fn cell_crossing(&mut self, i: usize, t: f64) {
+        self.counters.crossings += 1;
+        self.advance_particle(i, t);
+        let dir = self.cross_dir[i] as usize;
+        let (axis, up) = (dir / 2, dir % 2 == 1);
+        let mut coords = self.cell_coords(self.cell[i] as usize);
+        let old = self.cell[i] as usize;
+        // Put the particle exactly on the boundary it crosses; wrap at the box.
+        if up {
+            if coords[axis] + 1 == self.ncell {
+                coords[axis] = 0;
+                self.pos[i][axis] = 0.0;
+            } else {
+                coords[axis] += 1;
+                self.pos[i][axis] = coords[axis] as f64 * self.cell_width;
+            }
+        } else if coords[axis] == 0 {
+            coords[axis] = self.ncell - 1;
+            // Stay inside [0, L): the upper boundary belongs to the next image.
+            self.pos[i][axis] = f64::from_bits(self.length.to_bits() - 1);
+        } else {
+            self.pos[i][axis] = coords[axis] as f64 * self.cell_width;
+            coords[axis] -= 1;
+        }
+        let new = self.cell_index(&coords);
+        self.remove(i, old);
+        self.insert(i, new);
+        self.cell[i] = new as u32;
+        self.cross_time[i] = self.crossing(i);
+        self.scan(i, Some((axis, if up { 1 } else { -1 })));
+        self.schedule(i);
+    }
+
+    fn binary_collision(&mut self, i: usize, j: usize, t: f64) -> Result<(), EngineError> {
+        self.advance_particle(i, t);
+        self.advance_particle(j, t);
+        // Eq. (1) with k̂ from i to j; the TC rule of Sec. 2.4.
+        let tc = self.config.contact_time;
+        let elastic = tc > 0.0 && (t - self.last_collision[i] < tc || t - self.last_collision[j] < tc);
+        let r = if elastic { 1.0 } else { self.config.restitution };
+        let r12 = self.pbox.minimum_image(self.pos[j] - self.pos[i]);
+        let CollisionOutcome { dv } = collide(&r12, &self.vel[i], &self.vel[j], r, self.growth);
+        self.vel[i] -= dv;
+        self.vel[j] += dv;
+        if elastic {
+            self.counters.tc_elastic += 1;
+        }
+        self.counters.collisions += 1;
+        for p in [i, j] {
+            if t - self.last_collision[p] < self.rapid_dt {
+                self.rapid[p] += 1;
+            } else {
+                self.rapid[p] = 0;
+            }
+            self.last_collision[p] = t;
+            self.count[p] += 1;
+        }
+        if self.rapid[i] >= RAPID_LIMIT || self.rapid[j] >= RAPID_LIMIT {
+            return Err(self.collapse_error(i, j, t));
+        }
+        if self.counters.collisions.is_multiple_of(4096) {
+            self.update_rapid_dt();
+        }
+        if self.ncell == 1 {
+            self.pos[i] = self.pbox.wrap(self.pos[i]);
+            self.pos[j] = self.pbox.wrap(self.pos[j]);
+        }
+        self.repredict(i);
+        self.repredict(j);
+        Ok(())
+    }
+
+    fn collapse_error(&self, i: usize, j: usize, t: f64) -> EngineError {
+        let involved: Vec<String> = (0..self.rapid.len())
+            .filter(|&p| self.rapid[p] >= RAPID_LIMIT / 2)
+            .take(12)
+            .map(|p| p.to_string())
+            .collect();
+        let free = self.rapid_dt / RAPID_FRACTION;
+        EngineError::InelasticCollapse {
+            time: t,
+            detail: format!(
+                "particles {i} and {j} (and {} in all: {}) collided {RAPID_LIMIT} times in a row, each within {:.1e} of \
+                 the previous (the free time is about {:.3e}); without the TC model the inelastic hard-sphere gas \
+                 collapses at restitution {}. Switch the TC model on, e.g. `[ed] contact_time = {:.1e}` \
+                 (about 1e-4 of the free time), or raise the restitution",
+                involved.len(),
+                involved.join(" "),
+                self.rapid_dt,
+                free,
+                self.config.restitution,
+                1e-4 * free,
+            ),
+        }
+    }
+
+    /// Runs until the `c`-th binary collision has happened (not beyond).
+    fn run_to_collisions(&mut self, c: u64) -> Result<(), EngineError> {
+        while self.counters.collisions < c {
+            if !self.step(f64::INFINITY)? {
+                return Err(EngineError::Unphysical {
+                    time: self.time,
+                    detail: "no further event: every particle is at rest".into(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<const D: usize> Engine<D> for EdEngine<D> {
+    fn name(&self) -> &'static str {
+        "ed"
+    }
+
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn advance(&mut self, target: Target) -> Result<(), EngineError> {
+        match target {
+            Target::Time(t) => {
+                while self.step(t)? {}
+                if t > self.time {
+                    self.time = t;
+                }
+                Ok(())
+            }
+            Target::Collisions(c) => self.run_to_collisions(c),
+        }
+    }
+
+    fn kinetic_energy(&self) -> f64 {
+        0.5 * self.mass * self.vel.iter().map(|v| v.norm_squared()).sum::<f64>()
+    }
+
+    fn momentum(&self) -> Vector<D> {
+        self.vel.iter().fold(Vector::<D>::zeros(), |s, v| s + v) * self.mass
+    }
+
+    fn collisions(&self) -> u64 {
+        self.counters.collisions
+    }
+
+    fn particle_collisions(&self) -> &[u64] {
+        &self.count
+    }
+
+    fn state(&self) -> State<D> {
+        let t = self.time;
+        State {
+            pbox: self.pbox,
+            diameter: self.sigma_at(t),
+            mass: self.mass,
+            time: t,
+            positions: (0..self.pos.len()).map(|i| self.pbox.wrap(self.position_at(i, t))).collect(),
+            velocities: self.vel.clone(),
+            meta: Vec::new(),
+        }
+    }
+}
