@@ -195,6 +195,12 @@ fn invalid(field: &str, value: impl std::fmt::Display, reason: impl Into<String>
     SceneError::Invalid { field: field.into(), value: value.to_string(), reason: reason.into() }
 }
 
+/// Densest volume fractions reached by compressing a lattice start that
+/// does not fit (Lubachevsky–Stillinger growth); kept below random close
+/// packing (≈ 0.84 in 2D, ≈ 0.64 in 3D) so the growth does not jam.
+pub const COMPRESSION_CAP_2D: f64 = 0.82;
+pub const COMPRESSION_CAP_3D: f64 = 0.62;
+
 /// Largest particle count a scene may ask for (memory of one state file).
 pub const MAX_PARTICLES: usize = 100_000_000;
 
@@ -257,18 +263,22 @@ impl Scene {
                 ),
             ));
         }
-        if let Err(e) = lattice::choose(self.dim, self.particles, self.diameter, &self.pbox()) {
-            return Err(invalid(
+        let compression_cap = if self.dim == 2 { COMPRESSION_CAP_2D } else { COMPRESSION_CAP_3D };
+        match lattice::choose(self.dim, self.particles, self.diameter, &self.pbox()) {
+            Err(e) if self.volume_fraction > compression_cap.max(e.densest_volume_fraction) => {
+                return Err(invalid(
                 "volume_fraction",
                 self.volume_fraction,
                 format!(
-                    "is above the densest start this generator can make in {}D for {} particles ({:.3}, {} lattice)",
+                    "is above the densest start this generator can make in {}D for {} particles ({:.3}; no lattice fits, best {}, and compression goes to {compression_cap})",
                     self.dim,
                     self.particles,
-                    e.densest_volume_fraction,
+                    compression_cap.max(e.densest_volume_fraction),
                     e.best.describe(self.particles)
                 ),
             ));
+            }
+            _ => {}
         }
         if self.pbox().length <= self.diameter {
             return Err(invalid("volume_fraction", self.volume_fraction, "leaves a box no wider than one particle"));

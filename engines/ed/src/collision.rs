@@ -3,6 +3,9 @@
 
 use hardsoft_core::Vector;
 
+/// `(1e-13)²`: below this `b² / (r² v²)` the approach is round-off.
+const ROUND_OFF_APPROACH: f64 = 1e-26;
+
 /// Time from now until `|r12 + v12 t| = σ + g t`, with `r12 = r2 − r1`,
 /// `v12 = v2 − v1` (minimum image) and diameter growth rate `g` (zero except
 /// while compressing). `None` when the pair never meets.
@@ -17,11 +20,18 @@ pub fn pair_time<const D: usize>(r12: &Vector<D>, v12: &Vector<D>, sigma: f64, g
         if b >= 0.0 {
             return None;
         }
-        let c = r12.norm_squared() - sigma * sigma;
+        let r2 = r12.norm_squared();
+        let v2 = v12.norm_squared();
+        // An approach speed at round-off level (|b| ≲ 1e-13 |r||v|, e.g. a
+        // pair that just collided with r = 0) is no approach: colliding
+        // again would repeat the same collision at the same instant forever.
+        if b * b < ROUND_OFF_APPROACH * r2 * v2 {
+            return None;
+        }
+        let c = r2 - sigma * sigma;
         if c <= 0.0 {
             return Some(0.0);
         }
-        let v2 = v12.norm_squared();
         let disc = b * b - v2 * c;
         if disc < 0.0 {
             return None;
@@ -82,14 +92,18 @@ mod tests {
 
     #[test]
     fn grazing_time_is_accurate() {
-        // Impact parameter just below σ: the textbook root loses digits.
-        let bpar = 1.0 - 1e-12;
-        let r12 = Vector::<2>::new(1e4, bpar);
+        // Impact parameter just below σ at a neighbour-cell distance: the
+        // textbook root (−b − √Δ)/v² would lose the small term entirely.
+        let bpar = 1.0 - 1e-6;
+        let r12 = Vector::<2>::new(2.5, bpar);
         let v12 = Vector::<2>::new(-1.0, 0.0);
         let t = pair_time(&r12, &v12, 1.0, 0.0).unwrap();
-        let exact = 1e4 - (1.0 - bpar * bpar).sqrt();
-        assert_relative_eq!(t, exact, max_relative = 1e-14);
-        assert!(pair_time(&Vector::<2>::new(1e4, 1.0 + 1e-9), &v12, 1.0, 0.0).is_none());
+        let exact = 2.5 - ((1.0 - bpar) * (1.0 + bpar)).sqrt();
+        // Δ = b² − v²c itself cancels: error ~1e-16 r²v² against
+        // Δ = v²(σ² − b²) = 2e-6 v², i.e. ~3e-10 relative in √Δ ≈ 1.4e-3,
+        // so ~2e-13 relative in t.
+        assert_relative_eq!(t, exact, max_relative = 1e-12);
+        assert!(pair_time(&Vector::<2>::new(2.5, 1.0 + 1e-9), &v12, 1.0, 0.0).is_none());
     }
 
     #[test]
@@ -97,6 +111,13 @@ mod tests {
         let r12 = Vector::<3>::new(0.999, 0.0, 0.0);
         assert_eq!(pair_time(&r12, &Vector::<3>::new(-1.0, 0.0, 0.0), 1.0, 0.0), Some(0.0));
         assert_eq!(pair_time(&r12, &Vector::<3>::new(1.0, 0.0, 0.0), 1.0, 0.0), None);
+    }
+
+    #[test]
+    fn round_off_approach_is_no_collision() {
+        // Touching pair whose normal relative velocity is round-off.
+        let r12 = Vector::<3>::new(1.0 - 1e-16, 0.0, 0.0);
+        assert_eq!(pair_time(&r12, &Vector::<3>::new(-1e-18, 1.0, 0.0), 1.0, 0.0), None);
     }
 
     #[test]

@@ -1,0 +1,68 @@
+//! Dense starts for any count, and the inelastic-collapse guard.
+mod common;
+use hardsoft_core::{Engine, EngineError, Target};
+use hardsoft_ed::{init::initial_state, EdConfig, EdEngine};
+
+fn dense_start(dim: usize, n: usize, nu: f64) -> Result<(f64, String), String> {
+    let scene = common::scene(dim, n, nu, 1.0, 5, 20.0);
+    let done = |r: Result<(f64, hardsoft_ed::init::Preparation), EngineError>| {
+        r.map(|(o, p)| (o, format!("{} compressed from {:?}", p.lattice, p.compressed_from))).map_err(|e| e.to_string())
+    };
+    if dim == 2 {
+        done(initial_state::<2>(&scene, &mut |_, _| {}).map(|(s, p)| (s.max_overlap(), p)))
+    } else {
+        done(initial_state::<3>(&scene, &mut |_, _| {}).map(|(s, p)| (s.max_overlap(), p)))
+    }
+}
+
+#[test]
+fn dense_starts_for_awkward_counts() {
+    // ν up to 0.80 (2D) and 0.60 (3D) for counts that fill no lattice.
+    for (dim, nu) in [(2usize, 0.80), (3, 0.60)] {
+        for n in [65usize, 500, 1001, 2001] {
+            let (overlap, how) = dense_start(dim, n, nu).unwrap();
+            println!("{dim}D n={n} nu={nu}: {how}, overlap {overlap:.1e}");
+            // Round-off only: contacts are resolved at σ.
+            assert!(overlap < 1e-9, "{dim}D n={n}: overlap {overlap}");
+        }
+    }
+}
+
+#[test]
+fn impossible_tiny_dense_starts_are_refused_clearly() {
+    // Three disks cannot fill 80 % of a periodic square: the compression
+    // jams, and the message says where.
+    for (dim, n, nu) in [(2usize, 3usize, 0.80), (2, 7, 0.8), (3, 3, 0.6), (3, 9, 0.6)] {
+        match dense_start(dim, n, nu) {
+            Ok((overlap, how)) => {
+                println!("{dim}D n={n} nu={nu}: {how}");
+                assert!(overlap < 1e-9);
+            }
+            Err(e) => {
+                println!("{dim}D n={n} nu={nu}: {e}");
+                assert!(e.contains("could not be reached") && e.contains("jammed near"), "{e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn inelastic_collapse_is_caught_and_tc_prevents_it() {
+    // Dense, strongly dissipative 2D gas without TC: collapses quickly.
+    let scene = common::scene(2, 400, 0.5, 0.1, 2, 20.0);
+    let s0 = common::start::<2>(&scene);
+    let mut ed = EdEngine::new(&s0, EdConfig { restitution: 0.1, contact_time: 0.0 }).unwrap();
+    match ed.advance(Target::Time(1e3)) {
+        Err(EngineError::InelasticCollapse { time, detail }) => {
+            println!("collapse at t = {time}: {detail}");
+            assert!(detail.contains("contact_time"), "must suggest a t_c: {detail}");
+            assert!(detail.contains("particles"), "must name the particles: {detail}");
+        }
+        other => panic!("expected a collapse, got {other:?} after {} collisions", ed.collisions()),
+    }
+    // The same gas with the TC model runs through to a long time.
+    let tc = 1e-4 * scene.enskog_time0();
+    let mut ed = EdEngine::new(&s0, EdConfig { restitution: 0.1, contact_time: tc }).unwrap();
+    ed.advance(Target::Collisions(400 * 200)).unwrap();
+    assert!(ed.counters().tc_elastic > 0);
+}
