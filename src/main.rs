@@ -1,1 +1,98 @@
-fn main() {}
+//! `hardsoft`: the command-line program. Thin: parses arguments and calls
+//! the validation crate.
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use hardsoft_validation::{run, scenes};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "hardsoft",
+    version,
+    about = "Freely cooling granular gases: event-driven hard spheres (TC model) and soft-sphere MD from one initial state",
+    long_about = "Freely cooling granular gases simulated two ways — event-driven hard spheres with the TC model and \
+                  time-stepped soft spheres with a linear spring-dashpot — from one shared initial state, checked \
+                  against each other and against kinetic theory.\n\nSCENE is a path to a TOML scene file or the name \
+                  of a built-in scene (`hardsoft scenes` lists them)."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene: write scene.toml, initial_state.txt, one CSV per engine
+    /// (ed.csv, md.csv), summary.json and provenance.json into one folder.
+    Run {
+        /// Scene file (TOML) or built-in scene name.
+        scene: String,
+        /// Output folder [default: runs/<scene name>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Start from this initial-state file (written by `hardsoft init` or
+        /// an earlier run) instead of generating one.
+        #[arg(long)]
+        state: Option<PathBuf>,
+        /// Overwrite a folder that already holds a run.
+        #[arg(long)]
+        force: bool,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// List the built-in scenes, one line each.
+    Scenes,
+    /// Write only the shared initial state of a scene (lattice, velocities,
+    /// elastic thermalization).
+    Init {
+        /// Scene file (TOML) or built-in scene name.
+        scene: String,
+        /// File to write the state to.
+        #[arg(long)]
+        out: PathBuf,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("hardsoft: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn real_main() -> anyhow::Result<()> {
+    match Cli::parse().command {
+        Command::Run { scene, out, state, force, quiet } => {
+            let (name, scene) = scenes::load(&scene)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&name));
+            let opts = run::RunOptions { out, state, force, progress: !quiet };
+            let result = run::run(&name, &scene, &opts)?;
+            println!("{}", run::describe(&result));
+            Ok(())
+        }
+        Command::Scenes => {
+            for (name, _) in scenes::BUILTIN {
+                let (_, s) = scenes::load(name)?;
+                println!("{name:<14} {}", s.description.as_deref().unwrap_or(""));
+            }
+            Ok(())
+        }
+        Command::Init { scene, out, quiet } => {
+            let (_, scene) = scenes::load(&scene)?;
+            let text = run::initial_state_text(&scene, !quiet)?;
+            hardsoft_validation::output::write_atomic(&out, text.as_bytes())
+                .with_context(|| format!("writing {}", out.display()))?;
+            println!("wrote {} ({} particles, {}D)", out.display(), scene.particles, scene.dim);
+            Ok(())
+        }
+    }
+}

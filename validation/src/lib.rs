@@ -1,1 +1,9 @@
-//! Runs scenes, compares with theory and references.
+//! Runs hardsoft scenes and writes their results; later also compares them
+//! with kinetic theory and the LAMMPS/LIGGGHTS references, and renders
+//! reports. Reaches the engines only through their public run/observe
+//! interface.
+
+pub mod md;
+pub mod output;
+pub mod run;
+pub mod scenes;

@@ -1,0 +1,51 @@
+//! Bad scenes: each gives its own clear message naming the field, the value
+//! and the allowed range (issue 2 acceptance).
+use hardsoft_core::Scene;
+
+const BASE: &str = "dim = 3\nparticles = 1000\nvolume_fraction = 0.25\nrestitution = 0.99\n";
+
+/// (what is wrong, scene text, fragments the message must contain)
+fn table() -> Vec<(&'static str, String, Vec<&'static str>)> {
+    let stop = "[stop]\ntau = 10.0\n";
+    vec![
+        ("unknown key", format!("{BASE}colour = 3\n{stop}"), vec!["unknown field `colour`"]),
+        ("unknown key in a section", format!("{BASE}{stop}[ed]\ncontacttime = 0.1\n"), vec!["unknown field `contacttime`"]),
+        ("r > 1", format!("dim = 3\nparticles = 1000\nvolume_fraction = 0.25\nrestitution = 1.2\n{stop}"), vec!["`restitution = 1.2`", "[0, 1]"]),
+        ("r < 0", format!("dim = 3\nparticles = 1000\nvolume_fraction = 0.25\nrestitution = -0.1\n{stop}"), vec!["`restitution = -0.1`", "[0, 1]"]),
+        ("N < 2", format!("dim = 3\nparticles = 1\nvolume_fraction = 0.25\nrestitution = 0.9\n{stop}"), vec!["`particles = 1`", "at least 2"]),
+        ("nu too high for 3D", format!("dim = 3\nparticles = 1000\nvolume_fraction = 0.9\nrestitution = 0.9\n{stop}"), vec!["`volume_fraction = 0.9`", "densest start", "3D", "0.74"]),
+        ("nu too high for 2D", format!("dim = 2\nparticles = 1000\nvolume_fraction = 0.95\nrestitution = 0.9\n{stop}"), vec!["`volume_fraction = 0.95`", "densest start", "2D", "0.91"]),
+        ("nu too high for a small count", format!("dim = 3\nparticles = 33\nvolume_fraction = 0.7\nrestitution = 0.9\n{stop}"), vec!["`volume_fraction = 0.7`", "for 33 particles"]),
+        ("nu zero", format!("dim = 3\nparticles = 1000\nvolume_fraction = 0.0\nrestitution = 0.9\n{stop}"), vec!["`volume_fraction = 0`", "positive"]),
+        ("two stop conditions", format!("{BASE}[stop]\ntau = 10.0\ntime = 5.0\n"), vec!["`stop = {tau, time}`", "exactly one"]),
+        ("no stop condition", format!("{BASE}[stop]\n"), vec!["`stop = {}`", "exactly one"]),
+        ("missing stop section", BASE.to_string(), vec!["missing field `stop`"]),
+        ("tau with r = 1", "dim = 3\nparticles = 1000\nvolume_fraction = 0.25\nrestitution = 1.0\n[stop]\ntau = 1.0\n".to_string(), vec!["`stop.tau = 1`", "restitution = 1", "`time` or `collisions`"]),
+        ("wrong type", format!("dim = 3\nparticles = \"many\"\nvolume_fraction = 0.25\nrestitution = 0.9\n{stop}"), vec!["particles", "invalid type: string \"many\""]),
+        ("dimension 4", format!("dim = 4\nparticles = 1000\nvolume_fraction = 0.25\nrestitution = 0.9\n{stop}"), vec!["`dim = 4`", "2 or 3"]),
+        ("unknown engine", format!("{BASE}engines = [\"ed\", \"gromacs\"]\n{stop}"), vec!["unknown variant `gromacs`", "ed"]),
+        ("engine twice", format!("{BASE}engines = [\"ed\", \"ed\"]\n{stop}"), vec!["\"ed\" twice"]),
+        ("both t_c forms", format!("{BASE}{stop}[ed]\ncontact_time = 0.1\ntau_c0 = 0.3\n"), vec!["`ed = {contact_time, tau_c0}`", "not both"]),
+        ("negative t_c", format!("{BASE}{stop}[ed]\ncontact_time = -0.1\n"), vec!["`ed.contact_time = -0.1`"]),
+        ("NaN", format!("dim = 3\nparticles = 1000\nvolume_fraction = nan\nrestitution = 0.9\n{stop}"), vec!["`volume_fraction = NaN`", "finite"]),
+        ("negative thermalization", format!("{BASE}[init]\nthermalize_collisions = -5\n{stop}"), vec!["`init.thermalize_collisions = -5`"]),
+        ("one sample", format!("{BASE}{stop}[output]\nsamples = 1\n"), vec!["`output.samples = 1`", "[2, 1000000]"]),
+        ("unknown spacing", format!("{BASE}{stop}[output]\nspacing = \"cubic\"\n"), vec!["unknown variant `cubic`", "log", "linear"]),
+        ("md without contact time", format!("{BASE}engines = [\"ed\", \"md\"]\n{stop}"), vec!["`md = {}`", "contact_time", "tau_c0"]),
+        ("md with r = 0", format!("dim = 3\nparticles = 1000\nvolume_fraction = 0.25\nrestitution = 0.0\nengines = [\"md\"]\n{stop}[md]\ntau_c0 = 0.01\n"), vec!["`restitution = 0`", "overdamped"]),
+        ("negative temperature", format!("{BASE}temperature = -1.0\n{stop}"), vec!["`temperature = -1`", "positive"]),
+    ]
+}
+
+#[test]
+fn every_bad_scene_has_its_own_clear_message() {
+    let mut seen = std::collections::HashSet::new();
+    for (what, text, fragments) in table() {
+        let err = Scene::from_toml(&text).expect_err(what).to_string();
+        for f in &fragments {
+            assert!(err.contains(f), "{what}: message lacks `{f}`:\n{err}");
+        }
+        assert!(seen.insert(err.clone()), "{what}: message not distinct:\n{err}");
+    }
+    assert!(seen.len() >= 10);
+}

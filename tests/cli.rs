@@ -1,0 +1,119 @@
+//! End-to-end tests of the `hardsoft` program.
+use std::path::Path;
+use std::process::Command;
+
+fn hardsoft(dir: &Path, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_hardsoft")).current_dir(dir).args(args).output().expect("program starts")
+}
+
+const SMALL: &str = r#"
+dim = 3
+particles = 300
+volume_fraction = 0.25
+restitution = 0.9
+seed = 4
+[init]
+thermalize_collisions = 20
+[stop]
+tau = 2.0
+[ed]
+tau_c0 = 0.1
+[output]
+samples = 30
+"#;
+
+#[test]
+fn builtin_3d_scene_runs_from_an_empty_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = hardsoft(dir.path(), &["run", "elastic-3d", "--quiet"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let run = dir.path().join("runs/elastic-3d");
+    for f in ["scene.toml", "initial_state.txt", "ed.csv", "summary.json", "provenance.json"] {
+        assert!(run.join(f).is_file(), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(run.join("ed.csv")).unwrap();
+    assert!(csv.starts_with("t,tau,E,fc,collisions_per_particle"), "{csv:.80}");
+    // r = 1: no τ; the energy stays 1 to round-off; the run stops at 1000
+    // collisions per particle.
+    let last: Vec<&str> = csv.lines().last().unwrap().split(',').collect();
+    assert_eq!(last[1], "");
+    assert!((last[2].parse::<f64>().unwrap() - 1.0).abs() < 1e-12);
+    assert_eq!(last[4].parse::<f64>().unwrap(), 1000.0);
+    let prov: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("provenance.json")).unwrap()).unwrap();
+    let sha = prov["initial_state"]["sha256"].as_str().unwrap();
+    let text = std::fs::read(run.join("initial_state.txt")).unwrap();
+    assert_eq!(sha.len(), 64);
+    // The hash is of the file as written.
+    assert_eq!(sha, hardsoft_sha(&text));
+    // A second run into the same folder is refused unless forced.
+    let again = hardsoft(dir.path(), &["run", "elastic-3d", "--quiet"]);
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+}
+
+fn hardsoft_sha(bytes: &[u8]) -> String {
+    // sha256 via the state file's own checksum line is over the body only;
+    // recompute with the system tool to stay independent of the program.
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("f");
+    std::fs::write(&p, bytes).unwrap();
+    let out = Command::new("sha256sum").arg(&p).output().unwrap();
+    String::from_utf8_lossy(&out.stdout).split_whitespace().next().unwrap().to_string()
+}
+
+#[test]
+fn same_scene_and_seed_give_byte_identical_series_and_state_files_restart_it() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    for out in ["a", "b"] {
+        let o = hardsoft(dir.path(), &["run", "small.toml", "--out", out, "--quiet"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let read = |p: &str| std::fs::read(dir.path().join(p)).unwrap();
+    assert_eq!(read("a/ed.csv"), read("b/ed.csv"));
+    assert_eq!(read("a/initial_state.txt"), read("b/initial_state.txt"));
+    // `init` writes the same state; `run --state` from it gives the same series.
+    let o = hardsoft(dir.path(), &["init", "small.toml", "--out", "s.txt", "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(read("s.txt"), read("a/initial_state.txt"));
+    let o = hardsoft(dir.path(), &["run", "small.toml", "--out", "c", "--state", "s.txt", "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(read("c/ed.csv"), read("a/ed.csv"));
+    // A state edited by hand is refused by its checksum.
+    let text = String::from_utf8(read("s.txt")).unwrap().replacen("e-1 ", "e-2 ", 1);
+    std::fs::write(dir.path().join("bad.txt"), text).unwrap();
+    let o = hardsoft(dir.path(), &["run", "small.toml", "--out", "d", "--state", "bad.txt", "--quiet"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("checksum mismatch"));
+}
+
+#[test]
+fn bad_scene_file_names_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("bad.toml"), SMALL.replace("restitution = 0.9", "restitution = 1.5")).unwrap();
+    let o = hardsoft(dir.path(), &["run", "bad.toml", "--quiet"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("`restitution = 1.5` must lie in [0, 1]"), "{err}");
+    assert!(!dir.path().join("runs").exists(), "nothing may be written for a refused scene");
+    let o = hardsoft(dir.path(), &["run", "no-such-scene"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("built-in scenes: hcs-3d"));
+}
+
+#[test]
+fn help_documents_every_subcommand_and_option() {
+    let dir = tempfile::tempdir().unwrap();
+    let top = String::from_utf8(hardsoft(dir.path(), &["--help"]).stdout).unwrap();
+    for sub in ["run", "scenes", "init"] {
+        assert!(top.contains(sub), "{sub} missing from --help");
+    }
+    let run = String::from_utf8(hardsoft(dir.path(), &["run", "--help"]).stdout).unwrap();
+    for opt in ["--out", "--state", "--force", "--quiet", "SCENE"] {
+        assert!(run.contains(opt), "{opt} missing from run --help");
+    }
+    let init = String::from_utf8(hardsoft(dir.path(), &["init", "--help"]).stdout).unwrap();
+    assert!(init.contains("--out"));
+    let scenes = String::from_utf8(hardsoft(dir.path(), &["scenes"]).stdout).unwrap();
+    assert!(scenes.lines().count() >= 4 && scenes.contains("hcs-3d"));
+}

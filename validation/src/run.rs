@@ -1,0 +1,367 @@
+//! `hardsoft run`: scene → shared initial state → engine(s) → time series,
+//! written into one folder.
+
+use crate::output::{num, opt_num, write_atomic, write_json, Table};
+use anyhow::{bail, Context};
+use hardsoft_core::scene::{EngineKind, Spacing, StopAt};
+use hardsoft_core::{Engine, EngineError, Scene, State, Target};
+use hardsoft_ed::{init::initial_state, EdConfig, EdEngine};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde_json::{json, Value};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Columns every engine's time series starts with (the public contract).
+pub const BASE_COLUMNS: [&str; 5] = ["t", "tau", "E", "fc", "collisions_per_particle"];
+
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    /// Start from this state file instead of generating one.
+    pub state: Option<PathBuf>,
+    /// Overwrite a folder that already holds a run.
+    pub force: bool,
+    /// Draw progress bars (only on a terminal).
+    pub progress: bool,
+}
+
+/// What a finished run reports back.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub out: PathBuf,
+    pub summary: Value,
+}
+
+pub const STATE_FILE: &str = "initial_state.txt";
+
+pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunResult> {
+    for e in &scene.engines {
+        if matches!(e, EngineKind::Lammps | EngineKind::Liggghts) {
+            bail!("engine \"{}\" is not available in this build yet: use \"ed\" or \"md\"", e.name());
+        }
+    }
+    prepare_folder(&opts.out, opts.force)?;
+    match scene.dim {
+        2 => run_dim::<2>(name, scene, opts),
+        3 => run_dim::<3>(name, scene, opts),
+        d => bail!("dim = {d} must be 2 or 3"),
+    }
+}
+
+fn prepare_folder(out: &Path, force: bool) -> anyhow::Result<()> {
+    if out.join("summary.json").exists() && !force {
+        bail!(
+            "{} already holds a run (summary.json); choose another --out or pass --force to overwrite it",
+            out.display()
+        );
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
+}
+
+fn progress_bar(show: bool, len: u64, what: &str) -> ProgressBar {
+    if !show || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+    pb.set_style(
+        ProgressStyle::with_template("{prefix:>12} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    pb.set_prefix(what.to_string());
+    pb
+}
+
+/// The initial state: read from `path` or made by the shared generator.
+pub fn obtain_state<const D: usize>(
+    scene: &Scene,
+    path: Option<&Path>,
+    progress: bool,
+) -> anyhow::Result<(State<D>, Value)> {
+    if let Some(p) = path {
+        let s = State::<D>::read(p)?;
+        check_state_matches(scene, &s)?;
+        return Ok((s, json!({ "source": p.display().to_string() })));
+    }
+    let pb = progress_bar(progress, 1000, "thermalize");
+    let (s, prep) = initial_state::<D>(scene, &mut |done, total| {
+        pb.set_position(if total == 0 { 1000 } else { done * 1000 / total });
+    })?;
+    pb.finish_and_clear();
+    Ok((
+        s,
+        json!({
+            "source": "generated",
+            "lattice": prep.lattice,
+            "compressed_from_volume_fraction": prep.compressed_from,
+            "thermalize_binary_collisions": prep.thermalize_collisions,
+        }),
+    ))
+}
+
+fn check_state_matches<const D: usize>(scene: &Scene, s: &State<D>) -> anyhow::Result<()> {
+    let pbox = scene.pbox();
+    let rel = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+    if s.len() != scene.particles {
+        bail!("the state file has {} particles but the scene says particles = {}", s.len(), scene.particles);
+    }
+    if !rel(s.pbox.length, pbox.length) || !rel(s.diameter, scene.diameter) || !rel(s.mass, scene.mass) {
+        bail!(
+            "the state file (box {}, diameter {}, mass {}) does not match the scene (box {} from volume_fraction = {}, diameter {}, mass {})",
+            s.pbox.length,
+            s.diameter,
+            s.mass,
+            pbox.length,
+            scene.volume_fraction,
+            scene.diameter,
+            scene.mass
+        );
+    }
+    Ok(())
+}
+
+/// Sampling targets: simulated times, or binary-collision counts for a
+/// collision stop; the start and the stop are always included.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Grid {
+    Times(Vec<f64>),
+    Collisions(Vec<u64>),
+}
+
+pub fn sampling_grid(scene: &Scene) -> Grid {
+    let s = scene.output.samples;
+    let frac = |k: usize| k as f64 / (s - 1) as f64;
+    let log = scene.output.spacing == Spacing::Log;
+    match scene.stop_at() {
+        StopAt::Time(t_stop) => {
+            // Log-spaced in 1 + t/t0: t0 = 2D t_E(0)/λ makes t/t0 = τ; for
+            // r = 1 the unit is t_E(0).
+            let t0 = match scene.scaled_time(1.0) {
+                Some(tau_per_t) => 1.0 / tau_per_t,
+                None => scene.enskog_time0(),
+            };
+            let mut g: Vec<f64> = (0..s)
+                .map(|k| if log { t0 * ((1.0 + t_stop / t0).powf(frac(k)) - 1.0) } else { t_stop * frac(k) })
+                .collect();
+            g[0] = 0.0;
+            g[s - 1] = t_stop;
+            Grid::Times(g)
+        }
+        StopAt::Collisions(c_stop) => {
+            let n = scene.particles as f64;
+            let per_stop = 2.0 * c_stop as f64 / n;
+            let mut g: Vec<u64> = (0..s)
+                .map(|k| {
+                    let per = if log { (1.0 + per_stop).powf(frac(k)) - 1.0 } else { per_stop * frac(k) };
+                    (per * n / 2.0).round() as u64
+                })
+                .collect();
+            g[0] = 0;
+            g[s - 1] = c_stop;
+            g.dedup();
+            Grid::Collisions(g)
+        }
+    }
+}
+
+fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunResult> {
+    let started = Instant::now();
+    let out = &opts.out;
+    write_atomic(&out.join("scene.toml"), scene.to_toml().as_bytes())?;
+    let t_init = Instant::now();
+    let (state, init_info) = obtain_state::<D>(scene, opts.state.as_deref(), opts.progress)?;
+    let init_wall = t_init.elapsed().as_secs_f64();
+    let state_text = state.to_text();
+    write_atomic(&out.join(STATE_FILE), state_text.as_bytes())?;
+    let state_sha = hardsoft_core::state::sha256_hex(state_text.as_bytes());
+
+    let grid = sampling_grid(scene);
+    let mut engines_summary = serde_json::Map::new();
+    let mut engines_wall = serde_json::Map::new();
+    let mut failure: Option<String> = None;
+    for kind in &scene.engines {
+        let t_engine = Instant::now();
+        let result = match kind {
+            EngineKind::Ed => run_ed::<D>(scene, &state, &grid, out, opts.progress),
+            EngineKind::Md => crate::md::run_md::<D>(scene, &state, &grid, out, opts.progress),
+            EngineKind::Lammps | EngineKind::Liggghts => unreachable!("refused above"),
+        };
+        let wall = t_engine.elapsed().as_secs_f64();
+        engines_wall.insert(kind.name().into(), json!(wall));
+        let (mut summary, error) = result?;
+        summary["wall_s"] = json!(wall);
+        if let Some(e) = &error {
+            summary["status"] = json!("failed");
+            summary["error"] = json!(e.to_string());
+            failure.get_or_insert_with(|| format!("{} engine: {e}", kind.name()));
+        } else {
+            summary["status"] = json!("ok");
+        }
+        engines_summary.insert(kind.name().into(), summary);
+    }
+    let provenance = json!({
+        "program": "hardsoft",
+        "version": env!("CARGO_PKG_VERSION"),
+        "git_commit": env!("HARDSOFT_GIT_COMMIT"),
+        "command_line": std::env::args().collect::<Vec<_>>(),
+        "scene": name,
+        "seed": scene.seed,
+        "initial_state": { "file": STATE_FILE, "sha256": state_sha, "wall_s": init_wall, "how": init_info },
+        "machine": machine(),
+        "wall_s": { "initial_state": init_wall, "engines": engines_wall, "total": started.elapsed().as_secs_f64() },
+    });
+    write_json(&out.join("provenance.json"), &provenance)?;
+    let summary = json!({
+        "scene": name,
+        "status": if failure.is_some() { "failed" } else { "ok" },
+        "dim": D,
+        "particles": scene.particles,
+        "volume_fraction": scene.volume_fraction,
+        "restitution": scene.restitution,
+        "enskog_time0": scene.enskog_time0(),
+        "initial_state_sha256": state_sha,
+        "engines": engines_summary,
+        "wall_s": started.elapsed().as_secs_f64(),
+    });
+    write_json(&out.join("summary.json"), &summary)?;
+    if let Some(f) = failure {
+        bail!("{f}\n(the rows up to the failure are in {}; summary.json says what happened)", out.display());
+    }
+    Ok(RunResult { out: out.clone(), summary })
+}
+
+/// Drives any engine over the sampling grid and collects the base columns,
+/// plus engine-specific `extra` columns per row. Returns the table and the
+/// error that stopped the run, if any (the rows before it are kept).
+pub fn sample_series<const D: usize, E: Engine<D>>(
+    engine: &mut E,
+    scene: &Scene,
+    grid: &Grid,
+    extra_columns: &[&str],
+    mut extra: impl FnMut(&mut E) -> Vec<String>,
+    pb: &ProgressBar,
+) -> (Table, Option<EngineError>) {
+    let mut header: Vec<&str> = BASE_COLUMNS.to_vec();
+    header.extend_from_slice(&["kinetic_energy", "collisions", "momentum_per_particle"]);
+    header.extend_from_slice(extra_columns);
+    let mut table = Table::new(&header);
+    let n = scene.particles as f64;
+    let k0 = engine.kinetic_energy();
+    let (mut t_prev, mut c_prev) = (engine.time(), engine.collisions());
+    let targets: Vec<Target> = match grid {
+        Grid::Times(ts) => ts.iter().map(|&t| Target::Time(t)).collect(),
+        Grid::Collisions(cs) => cs.iter().map(|&c| Target::Collisions(c)).collect(),
+    };
+    for (k, target) in targets.into_iter().enumerate() {
+        if let Err(e) = engine.advance(target) {
+            return (table, Some(e));
+        }
+        let (t, c) = (engine.time(), engine.collisions());
+        let fc = (k > 0 && t > t_prev).then(|| 2.0 * (c - c_prev) as f64 / (n * (t - t_prev)));
+        let ke = engine.kinetic_energy();
+        let mut row = vec![
+            num(t),
+            opt_num(scene.scaled_time(t)),
+            num(ke / k0),
+            opt_num(fc),
+            num(2.0 * c as f64 / n),
+            num(ke),
+            c.to_string(),
+            num(engine.momentum().norm() / n),
+        ];
+        row.extend(extra(engine));
+        table.push(row);
+        (t_prev, c_prev) = (t, c);
+        pb.set_position(k as u64 + 1);
+    }
+    (table, None)
+}
+
+/// Final values of a series for summary.json.
+pub fn final_values(table: &Table) -> Value {
+    let Some(last) = table.rows.last() else { return json!({}) };
+    let get = |col: &str| -> Value {
+        table
+            .header
+            .iter()
+            .position(|h| h == col)
+            .and_then(|i| last[i].parse::<f64>().ok())
+            .map(Value::from)
+            .unwrap_or(Value::Null)
+    };
+    json!({
+        "t": get("t"),
+        "tau": get("tau"),
+        "E": get("E"),
+        "collisions_per_particle": get("collisions_per_particle"),
+        "rows": table.rows.len(),
+    })
+}
+
+type EngineRun = anyhow::Result<(Value, Option<EngineError>)>;
+
+fn run_ed<const D: usize>(scene: &Scene, state: &State<D>, grid: &Grid, out: &Path, progress: bool) -> EngineRun {
+    let config = EdConfig { restitution: scene.restitution, contact_time: scene.ed_contact_time() };
+    let mut ed = EdEngine::new(state, config)?;
+    let pb = progress_bar(progress, scene.output.samples as u64, "ed");
+    let t0 = Instant::now();
+    let (table, error) = sample_series::<D, _>(&mut ed, scene, grid, &[], |_| Vec::new(), &pb);
+    let wall = t0.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    table.write(&out.join("ed.csv"))?;
+    let c = ed.counters();
+    let summary = json!({
+        "final": final_values(&table),
+        "contact_time": config.contact_time,
+        "tau_c0": config.contact_time / scene.enskog_time0(),
+        "collisions": c.collisions,
+        "tc_elastic_collisions": c.tc_elastic,
+        "cell_crossings": c.crossings,
+        "stale_events": c.stale,
+        "collisions_per_s": c.collisions as f64 / wall,
+        "final_momentum_per_particle": ed.momentum().norm() / scene.particles as f64,
+    });
+    Ok((summary, error))
+}
+
+fn machine() -> Value {
+    let read = |p: &str| std::fs::read_to_string(p).ok().map(|s| s.trim().to_string());
+    let cpu = read("/proc/cpuinfo").and_then(|s| {
+        s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+    });
+    json!({
+        "hostname": read("/proc/sys/kernel/hostname"),
+        "cpu": cpu,
+        "cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+        "os": std::env::consts::OS,
+        "arch": std::env::consts::ARCH,
+    })
+}
+
+/// The state-file text of a scene's generated initial state.
+pub fn initial_state_text(scene: &Scene, progress: bool) -> anyhow::Result<String> {
+    Ok(match scene.dim {
+        2 => obtain_state::<2>(scene, None, progress)?.0.to_text(),
+        _ => obtain_state::<3>(scene, None, progress)?.0.to_text(),
+    })
+}
+
+/// A few lines for the terminal after a run.
+pub fn describe(result: &RunResult) -> String {
+    let mut s = format!("run written to {}", result.out.display());
+    if let Some(engines) = result.summary["engines"].as_object() {
+        for (name, e) in engines {
+            let f = &e["final"];
+            s.push_str(&format!(
+                "\n  {name}: t = {}, tau = {}, E = {}, collisions per particle = {}, wall {:.2} s",
+                f["t"],
+                f["tau"],
+                f["E"],
+                f["collisions_per_particle"],
+                e["wall_s"].as_f64().unwrap_or(0.0)
+            ));
+        }
+    }
+    s
+}

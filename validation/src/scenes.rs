@@ -1,0 +1,40 @@
+//! Built-in scenes: the TOML files of `reference/scenes/`, embedded in the
+//! binary so that `hardsoft run NAME` works from any folder.
+
+use anyhow::{bail, Context};
+use hardsoft_core::Scene;
+use std::path::Path;
+
+pub const BUILTIN: &[(&str, &str)] = &[
+    ("hcs-3d", include_str!("../../reference/scenes/hcs-3d.toml")),
+    ("hcs-2d", include_str!("../../reference/scenes/hcs-2d.toml")),
+    ("elastic-3d", include_str!("../../reference/scenes/elastic-3d.toml")),
+    ("tc-3d", include_str!("../../reference/scenes/tc-3d.toml")),
+];
+
+/// A scene from a file path or a built-in name, with the name to use for it.
+pub fn load(spec: &str) -> anyhow::Result<(String, Scene)> {
+    let path = Path::new(spec);
+    if path.is_file() {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read scene file {spec}"))?;
+        let scene = Scene::from_toml(&text).with_context(|| format!("scene file {spec}"))?;
+        let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
+        return Ok((name, scene));
+    }
+    if let Some((name, text)) = BUILTIN.iter().find(|(n, _)| *n == spec) {
+        let scene = Scene::from_toml(text).with_context(|| format!("built-in scene {name}"))?;
+        return Ok((name.to_string(), scene));
+    }
+    let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+    bail!("no scene file and no built-in scene named `{spec}`; built-in scenes: {}", names.join(", "))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_builtin_scene_parses() {
+        for (name, _) in super::BUILTIN {
+            super::load(name).unwrap();
+        }
+    }
+}
