@@ -86,7 +86,7 @@ pub fn obtain_state<const D: usize>(
     }
     let pb = progress_bar(progress, 1000, "thermalize");
     let (s, prep) = initial_state::<D>(scene, &mut |done, total| {
-        pb.set_position(if total == 0 { 1000 } else { done * 1000 / total });
+        pb.set_position((done * 1000).checked_div(total).unwrap_or(1000));
     })?;
     pb.finish_and_clear();
     Ok((
