@@ -57,6 +57,32 @@ pub fn pair_time<const D: usize>(r12: &Vector<D>, v12: &Vector<D>, sigma: f64, g
     }
 }
 
+/// [`pair_time`] when only a contact sooner than `horizon` matters: rejects
+/// the pair before the square root when even the earliest possible root,
+/// `c / (−2b)`, comes later. Returns a time `< horizon` or `None`.
+#[inline(always)]
+pub fn pair_time_within<const D: usize>(
+    r12: &Vector<D>,
+    v12: &Vector<D>,
+    sigma: f64,
+    growth: f64,
+    horizon: f64,
+) -> Option<f64> {
+    if growth == 0.0 {
+        let b = r12.dot(v12);
+        if b >= 0.0 {
+            return None;
+        }
+        let r2 = r12.norm_squared();
+        let c = r2 - sigma * sigma;
+        // √Δ ≤ −b, so t ≥ c / (−2b): too late already.
+        if c > -2.0 * b * horizon {
+            return None;
+        }
+    }
+    pair_time(r12, v12, sigma, growth).filter(|&t| t < horizon)
+}
+
 /// The velocity change of a collision.
 pub struct CollisionOutcome<const D: usize> {
     /// Subtract from particle 1, add to particle 2.

@@ -2,7 +2,7 @@
 //! cell-crossing events, one pending event per particle kept in a tournament
 //! tree, lazy invalidation by collision counters, particle-local clocks.
 
-use crate::collision::{collide, pair_time, CollisionOutcome};
+use crate::collision::{collide, pair_time, pair_time_within, CollisionOutcome};
 use crate::queue::Tournament;
 use hardsoft_core::{Engine, EngineError, PeriodicBox, State, Target, Vector};
 
@@ -344,6 +344,8 @@ impl<const D: usize> EdEngine<D> {
         let coords = self.cell_coords(self.cell[i] as usize);
         let mut best = self.coll_time[i];
         let mut partner = NONE;
+        let (ncell, half, length) = (self.ncell, 0.5 * self.length, self.length);
+        let single_image = self.images.len() == 1;
         for o in 0..self.offsets.len() {
             let off = self.offsets[o];
             if let Some((axis, sign)) = entered {
@@ -351,27 +353,50 @@ impl<const D: usize> EdEngine<D> {
                     continue;
                 }
             }
-            let mut nc = [0usize; D];
-            for k in 0..D {
-                nc[k] = (coords[k] as isize + off[k]).rem_euclid(self.ncell as isize) as usize;
+            // Neighbour cell with periodic wrap, without integer division.
+            let mut c = 0usize;
+            for k in (0..D).rev() {
+                let mut ck = coords[k] as isize + off[k];
+                if ck < 0 {
+                    ck += ncell as isize;
+                } else if ck >= ncell as isize {
+                    ck -= ncell as isize;
+                }
+                c = c * ncell + ck as usize;
             }
-            let mut j = self.head[self.cell_index(&nc)];
+            let mut j = self.head[c];
             while j != NONE {
                 let ju = j as usize;
-                if ju != i {
-                    let r12 = self.pbox.minimum_image(self.position_at(ju, now) - xi);
-                    let v12 = self.vel[ju] - vi;
+                j = self.next[ju];
+                if ju == i {
+                    continue;
+                }
+                // Minimum image: neighbour cells lie within one box length.
+                let mut r12 = self.position_at(ju, now) - xi;
+                for k in 0..D {
+                    if r12[k] > half {
+                        r12[k] -= length;
+                    } else if r12[k] < -half {
+                        r12[k] += length;
+                    }
+                }
+                let v12 = self.vel[ju] - vi;
+                let horizon = best - now;
+                if single_image {
+                    if let Some(dt) = pair_time_within(&r12, &v12, sigma, self.growth, horizon) {
+                        best = now + dt;
+                        partner = ju as u32;
+                    }
+                } else {
                     for shift in &self.images {
                         if let Some(dt) = pair_time(&(r12 + shift), &v12, sigma, self.growth) {
-                            let t = now + dt;
-                            if t < best {
-                                best = t;
-                                partner = j;
+                            if now + dt < best {
+                                best = now + dt;
+                                partner = ju as u32;
                             }
                         }
                     }
                 }
-                j = self.next[ju];
             }
         }
         if partner != NONE {
