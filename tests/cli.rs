@@ -117,3 +117,33 @@ fn help_documents_every_subcommand_and_option() {
     let scenes = String::from_utf8(hardsoft(dir.path(), &["scenes"]).stdout).unwrap();
     assert!(scenes.lines().count() >= 4 && scenes.contains("hcs-3d"));
 }
+
+#[test]
+fn ed_and_md_run_from_one_initial_state() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = SMALL
+        .replace("[ed]", "engines = [\"ed\", \"md\"]\n[md]\ntau_c0 = 0.01\n[ed]")
+        .replace("tau = 2.0", "tau = 0.3");
+    // engines must come before the first table: put it at the top.
+    let scene = format!("engines = [\"ed\", \"md\"]\n{}", scene.replace("engines = [\"ed\", \"md\"]\n", ""));
+    std::fs::write(dir.path().join("both.toml"), scene).unwrap();
+    let o = hardsoft(dir.path(), &["run", "both.toml", "--out", "r", "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = dir.path().join("r");
+    let ed = std::fs::read_to_string(r.join("ed.csv")).unwrap();
+    let md = std::fs::read_to_string(r.join("md.csv")).unwrap();
+    assert!(md.starts_with("t,tau,E,fc,collisions_per_particle"));
+    assert!(md.lines().next().unwrap().ends_with("contacts_per_particle,multi_contact_fraction,max_overlap"));
+    assert_eq!(ed.lines().count(), md.lines().count());
+    let prov: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(r.join("provenance.json")).unwrap()).unwrap();
+    assert_eq!(
+        prov["initial_state"]["sha256"].as_str().unwrap(),
+        hardsoft_sha(&std::fs::read(r.join("initial_state.txt")).unwrap())
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(r.join("summary.json")).unwrap()).unwrap();
+    for key in ["k", "gamma", "dt", "atom_steps_per_s", "max_overlap"] {
+        assert!(summary["engines"]["md"][key].is_number(), "summary lacks md.{key}");
+    }
+}

@@ -1,16 +1,64 @@
-//! The soft-sphere engine's part of `hardsoft run`.
+//! The soft-sphere engine's part of `hardsoft run`: `md.csv` with the base
+//! columns plus contact statistics, and the derived contact law in the
+//! summary.
 
-use crate::run::Grid;
-use hardsoft_core::{EngineError, Scene, State};
-use serde_json::Value;
+use crate::output::num;
+use crate::run::{final_values, progress_bar, sample_series, Grid};
+use hardsoft_core::{Engine, EngineError, Scene, State};
+use hardsoft_md::{effective_contact, MdConfig, MdEngine};
+use serde_json::{json, Value};
 use std::path::Path;
+use std::time::Instant;
 
 pub fn run_md<const D: usize>(
-    _scene: &Scene,
-    _state: &State<D>,
-    _grid: &Grid,
-    _out: &Path,
-    _progress: bool,
+    scene: &Scene,
+    state: &State<D>,
+    grid: &Grid,
+    out: &Path,
+    progress: bool,
 ) -> anyhow::Result<(Value, Option<EngineError>)> {
-    anyhow::bail!("the md engine is being wired in")
+    let config = MdConfig::from_scene(scene)?;
+    let mut md = MdEngine::new(state, config)?;
+    let law = *md.contact_law();
+    let pb = progress_bar(progress, scene.output.samples as u64, "md");
+    let t0 = Instant::now();
+    let (table, error) = sample_series::<D, _>(
+        &mut md,
+        scene,
+        grid,
+        &["contacts_per_particle", "multi_contact_fraction", "max_overlap"],
+        |md| vec![num(md.contacts_per_particle()), num(md.multi_contact_fraction()), num(md.take_max_overlap())],
+        &pb,
+    );
+    let wall = t0.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    table.write(&out.join("md.csv"))?;
+    let atom_steps = md.steps() as f64 * scene.particles as f64;
+    let mut summary = json!({
+        "final": final_values(&table),
+        "contact_time": law.contact_time(),
+        "tau_c0": law.contact_time() / scene.enskog_time0(),
+        "k": law.stiffness(),
+        "gamma": law.damping(),
+        "dt": md.dt(),
+        "steps_per_contact": law.contact_time() / md.dt(),
+        "clamp": law.clamp(),
+        "steps": md.steps(),
+        "contacts_begun": md.collisions(),
+        "neighbour_rebuilds": md.neighbour_rebuilds(),
+        "atom_steps_per_s": atom_steps / wall,
+        "max_overlap": md.max_overlap_run(),
+        "stability_limit_dt": law.stability_limit(),
+    });
+    if law.clamp() {
+        // The clamp changes the outcome of a contact: report what it gives.
+        let sweep = effective_contact::<D>(&law, md.dt(), scene.diameter)?;
+        let (r_lo, r_hi) = sweep.restitution_range();
+        summary["clamp_effective"] = json!({
+            "restitution_mean": sweep.mean_restitution(),
+            "restitution_range": [r_lo, r_hi],
+            "contact_time_range": sweep.duration_range(),
+        });
+    }
+    Ok((summary, error))
 }
