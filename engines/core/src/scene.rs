@@ -392,6 +392,17 @@ impl Scene {
                     "soft spheres need a contact duration: give `contact_time` or `tau_c0`",
                 ));
             }
+            let l = self.pbox().length;
+            if l <= 2.0 * self.diameter {
+                return Err(invalid(
+                    "particles",
+                    self.particles,
+                    format!(
+                        "gives a box of side {l:.4} σ at volume_fraction = {}: soft spheres need a box wider than two diameters (one pair could touch through two images)",
+                        self.volume_fraction
+                    ),
+                ));
+            }
             if self.restitution == 0.0 {
                 return Err(invalid(
                     "restitution",

@@ -33,6 +33,7 @@ fn table() -> Vec<(&'static str, String, Vec<&'static str>)> {
         ("unknown spacing", format!("{BASE}{stop}[output]\nspacing = \"cubic\"\n"), vec!["unknown variant `cubic`", "log", "linear"]),
         ("md without contact time", format!("{BASE}engines = [\"ed\", \"md\"]\n{stop}"), vec!["`md = {}`", "contact_time", "tau_c0"]),
         ("md with r = 0", format!("dim = 3\nparticles = 1000\nvolume_fraction = 0.25\nrestitution = 0.0\nengines = [\"md\"]\n{stop}[md]\ntau_c0 = 0.01\n"), vec!["`restitution = 0`", "overdamped"]),
+        ("md box too small", format!("dim = 3\nparticles = 3\nvolume_fraction = 0.25\nrestitution = 0.9\nengines = [\"md\"]\n{stop}[md]\ntau_c0 = 0.01\n"), vec!["`particles = 3`", "wider than two diameters"]),
         ("negative temperature", format!("{BASE}temperature = -1.0\n{stop}"), vec!["`temperature = -1`", "positive"]),
     ]
 }

@@ -47,6 +47,10 @@ impl Tournament {
         let mut node = (self.leaves + i) / 2;
         while node >= 1 {
             let w = self.winner(self.child(2 * node), self.child(2 * node + 1));
+            // Same winner as before and it is not `i`: nothing above changes.
+            if w == self.tree[node] && w as usize != i {
+                return;
+            }
             self.tree[node] = w;
             node /= 2;
         }
@@ -79,5 +83,24 @@ mod tests {
         assert_eq!(q.min(), (3, 1.5));
         q.update(4, 0.5);
         assert_eq!(q.min(), (4, 0.5));
+    }
+
+    #[test]
+    fn matches_a_linear_scan_under_random_updates() {
+        let n = 37;
+        let mut q = Tournament::new(n);
+        let mut keys = vec![f64::INFINITY; n];
+        let mut x: u64 = 12345;
+        for _ in 0..20_000 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let i = (x >> 33) as usize % n;
+            let k = ((x >> 11) % 1000) as f64;
+            q.update(i, k);
+            keys[i] = k;
+            let (best, key) = q.min();
+            let expect = keys.iter().cloned().fold(f64::INFINITY, f64::min);
+            assert_eq!(key, expect);
+            assert_eq!(keys[best], expect);
+        }
     }
 }
