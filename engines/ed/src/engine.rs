@@ -16,6 +16,15 @@ const NONE: u32 = u32::MAX;
 const RAPID_LIMIT: u32 = 1000;
 const RAPID_FRACTION: f64 = 1e-10;
 
+/// One particle's delayed state: position `x` at its own time `t`, velocity `v`.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+struct Body<const D: usize> {
+    x: Vector<D>,
+    v: Vector<D>,
+    t: f64,
+}
+
 /// Parameters of the collision rule.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EdConfig {
@@ -51,10 +60,9 @@ pub struct EdEngine<const D: usize> {
     t_ref: f64,
 
     // Per particle, struct of arrays.
-    /// Position at the particle's own clock `t_local` (delayed state).
-    pos: Vec<Vector<D>>,
-    vel: Vec<Vector<D>>,
-    t_local: Vec<f64>,
+    /// Position, velocity and own clock together: a neighbour check reads
+    /// one cache line.
+    body: Vec<Body<D>>,
     /// Collisions of this particle; also the validity stamp of predictions.
     count: Vec<u64>,
     /// Time of the last collision (TC model, collapse detection).
@@ -75,7 +83,10 @@ pub struct EdEngine<const D: usize> {
     head: Vec<u32>,
     next: Vec<u32>,
     prev: Vec<u32>,
-    offsets: Vec<[isize; D]>,
+    /// Neighbour cells as digits 0, 1, 2 (offset −1, 0, +1) per axis: all
+    /// `3^D`, and per crossing direction the slab that comes into reach.
+    stencil: Vec<[u8; D]>,
+    slabs: Vec<Vec<[u8; D]>>,
     /// Image shifts checked per pair: only the minimum image unless the box
     /// is narrower than two diameters.
     images: Vec<Vector<D>>,
@@ -130,9 +141,12 @@ impl<const D: usize> EdEngine<D> {
             sigma_ref: diameter0,
             growth,
             t_ref: state.time,
-            pos: state.positions.iter().map(|x| state.pbox.wrap(*x)).collect(),
-            vel: state.velocities.clone(),
-            t_local: vec![state.time; n],
+            body: state
+                .positions
+                .iter()
+                .zip(&state.velocities)
+                .map(|(x, v)| Body { x: state.pbox.wrap(*x), v: *v, t: state.time })
+                .collect(),
             count: vec![0; n],
             last_collision: vec![f64::NEG_INFINITY; n],
             rapid: vec![0; n],
@@ -147,15 +161,24 @@ impl<const D: usize> EdEngine<D> {
             head: vec![NONE; ncells],
             next: vec![NONE; n],
             prev: vec![NONE; n],
-            offsets: hardsoft_core::state::neighbour_offsets::<D>(ncell),
+            stencil: Vec::new(),
+            slabs: Vec::new(),
             images,
             queue: Tournament::new(n),
             time: state.time,
             counters: EdCounters::default(),
             rapid_dt: 0.0,
         };
+        let digits = |o: &[isize; D]| -> [u8; D] { std::array::from_fn(|k| (o[k] + 1) as u8) };
+        e.stencil = hardsoft_core::state::neighbour_offsets::<D>(ncell).iter().map(digits).collect();
+        e.slabs = (0..2 * D)
+            .map(|dir| {
+                let (axis, digit) = (dir / 2, if dir % 2 == 1 { 2 } else { 0 });
+                e.stencil.iter().copied().filter(|d| d[axis] == digit).collect()
+            })
+            .collect();
         for i in 0..n {
-            let c = e.cell_of(&e.pos[i]);
+            let c = e.cell_of(&e.body[i].x);
             e.cell[i] = c as u32;
             e.insert(i, c);
         }
@@ -191,8 +214,8 @@ impl<const D: usize> EdEngine<D> {
     /// compression) and predicts every event anew.
     pub fn scale_velocities(&mut self, factor: f64) {
         self.synchronise();
-        for v in &mut self.vel {
-            *v *= factor;
+        for b in &mut self.body {
+            b.v *= factor;
         }
         self.predict_all();
     }
@@ -259,36 +282,37 @@ impl<const D: usize> EdEngine<D> {
     /// Moves particle `i` along its straight path to time `t`.
     #[inline(always)]
     fn advance_particle(&mut self, i: usize, t: f64) {
-        let dt = t - self.t_local[i];
-        self.pos[i] += self.vel[i] * dt;
-        self.t_local[i] = t;
+        let b = &mut self.body[i];
+        b.x += b.v * (t - b.t);
+        b.t = t;
     }
 
     #[inline(always)]
     fn position_at(&self, i: usize, t: f64) -> Vector<D> {
-        self.pos[i] + self.vel[i] * (t - self.t_local[i])
+        let b = &self.body[i];
+        b.x + b.v * (t - b.t)
     }
 
     /// Brings every particle's clock to now and wraps positions into the box.
     fn synchronise(&mut self) {
         let t = self.time;
-        for i in 0..self.pos.len() {
+        for i in 0..self.body.len() {
             self.advance_particle(i, t);
             if self.ncell == 1 {
-                self.pos[i] = self.pbox.wrap(self.pos[i]);
+                self.body[i].x = self.pbox.wrap(self.body[i].x);
             }
         }
     }
 
     fn update_rapid_dt(&mut self) {
-        let n = self.vel.len() as f64;
-        let t = self.mass * self.vel.iter().map(|v| v.norm_squared()).sum::<f64>() / (D as f64 * n);
+        let n = self.body.len() as f64;
+        let t = 2.0 * self.kinetic_energy() / (D as f64 * n);
         let free = if t > 0.0 { self.sigma_at(self.time) / (t / self.mass).sqrt() } else { f64::INFINITY };
         self.rapid_dt = RAPID_FRACTION * free;
     }
 
     fn predict_all(&mut self) {
-        let n = self.pos.len();
+        let n = self.body.len();
         for i in 0..n {
             self.coll_time[i] = f64::INFINITY;
             self.coll_partner[i] = NONE;
@@ -312,7 +336,7 @@ impl<const D: usize> EdEngine<D> {
             return f64::INFINITY;
         }
         let coords = self.cell_coords(self.cell[i] as usize);
-        let (x, v) = (self.pos[i], self.vel[i]);
+        let (x, v) = (self.body[i].x, self.body[i].v);
         let mut best = f64::INFINITY;
         let mut dir = 0u8;
         for k in 0..D {
@@ -329,40 +353,42 @@ impl<const D: usize> EdEngine<D> {
             }
         }
         self.cross_dir[i] = dir;
-        self.t_local[i] + best.max(0.0)
+        self.body[i].t + best.max(0.0)
     }
 
     /// Looks for the earliest collision of `i` with the particles of the
     /// neighbour cells (all `3^D`, or only the slab entered along `entered`
     /// after a crossing), from the current time; keeps the best in `i`'s
     /// slot and tells the partner if it beats the partner's own.
-    fn scan(&mut self, i: usize, entered: Option<(usize, isize)>) {
+    fn scan(&mut self, i: usize, entered: Option<usize>) {
         let now = self.time;
         let xi = self.position_at(i, now);
-        let vi = self.vel[i];
+        let vi = self.body[i].v;
         let sigma = self.sigma_at(now);
         let coords = self.cell_coords(self.cell[i] as usize);
         let mut best = self.coll_time[i];
         let mut partner = NONE;
         let (ncell, half, length) = (self.ncell, 0.5 * self.length, self.length);
         let single_image = self.images.len() == 1;
-        for o in 0..self.offsets.len() {
-            let off = self.offsets[o];
-            if let Some((axis, sign)) = entered {
-                if off[axis] != sign {
-                    continue;
-                }
-            }
-            // Neighbour cell with periodic wrap, without integer division.
+        // Cell index contribution of digit m along axis k, periodic wrap
+        // done once here instead of per neighbour cell.
+        let mut part = [[0usize; 3]; D];
+        let mut stride = 1;
+        for k in 0..D {
+            let c = coords[k];
+            let below = if c == 0 { ncell - 1 } else { c - 1 };
+            let above = if c + 1 == ncell { 0 } else { c + 1 };
+            part[k] = [below * stride, c * stride, above * stride];
+            stride *= ncell;
+        }
+        let cells = match entered {
+            None => &self.stencil,
+            Some(dir) => &self.slabs[dir],
+        };
+        for d in cells {
             let mut c = 0usize;
-            for k in (0..D).rev() {
-                let mut ck = coords[k] as isize + off[k];
-                if ck < 0 {
-                    ck += ncell as isize;
-                } else if ck >= ncell as isize {
-                    ck -= ncell as isize;
-                }
-                c = c * ncell + ck as usize;
+            for k in 0..D {
+                c += part[k][d[k] as usize];
             }
             let mut j = self.head[c];
             while j != NONE {
@@ -372,7 +398,8 @@ impl<const D: usize> EdEngine<D> {
                     continue;
                 }
                 // Minimum image: neighbour cells lie within one box length.
-                let mut r12 = self.position_at(ju, now) - xi;
+                let bj = &self.body[ju];
+                let mut r12 = bj.x + bj.v * (now - bj.t) - xi;
                 for k in 0..D {
                     if r12[k] > half {
                         r12[k] -= length;
@@ -380,7 +407,7 @@ impl<const D: usize> EdEngine<D> {
                         r12[k] += length;
                     }
                 }
-                let v12 = self.vel[ju] - vi;
+                let v12 = bj.v - vi;
                 let horizon = best - now;
                 if single_image {
                     if let Some(dt) = pair_time_within(&r12, &v12, sigma, self.growth, horizon) {
@@ -457,17 +484,17 @@ impl<const D: usize> EdEngine<D> {
         if up {
             if coords[axis] + 1 == self.ncell {
                 coords[axis] = 0;
-                self.pos[i][axis] = 0.0;
+                self.body[i].x[axis] = 0.0;
             } else {
                 coords[axis] += 1;
-                self.pos[i][axis] = coords[axis] as f64 * self.cell_width;
+                self.body[i].x[axis] = coords[axis] as f64 * self.cell_width;
             }
         } else if coords[axis] == 0 {
             coords[axis] = self.ncell - 1;
             // Stay inside [0, L): the upper boundary belongs to the next image.
-            self.pos[i][axis] = f64::from_bits(self.length.to_bits() - 1);
+            self.body[i].x[axis] = f64::from_bits(self.length.to_bits() - 1);
         } else {
-            self.pos[i][axis] = coords[axis] as f64 * self.cell_width;
+            self.body[i].x[axis] = coords[axis] as f64 * self.cell_width;
             coords[axis] -= 1;
         }
         let new = self.cell_index(&coords);
@@ -475,7 +502,7 @@ impl<const D: usize> EdEngine<D> {
         self.insert(i, new);
         self.cell[i] = new as u32;
         self.cross_time[i] = self.crossing(i);
-        self.scan(i, Some((axis, if up { 1 } else { -1 })));
+        self.scan(i, Some(dir));
         self.schedule(i);
     }
 
@@ -486,10 +513,10 @@ impl<const D: usize> EdEngine<D> {
         let tc = self.config.contact_time;
         let elastic = tc > 0.0 && (t - self.last_collision[i] < tc || t - self.last_collision[j] < tc);
         let r = if elastic { 1.0 } else { self.config.restitution };
-        let r12 = self.pbox.minimum_image(self.pos[j] - self.pos[i]);
-        let CollisionOutcome { dv } = collide(&r12, &self.vel[i], &self.vel[j], r, self.growth);
-        self.vel[i] -= dv;
-        self.vel[j] += dv;
+        let r12 = self.pbox.minimum_image(self.body[j].x - self.body[i].x);
+        let CollisionOutcome { dv } = collide(&r12, &self.body[i].v, &self.body[j].v, r, self.growth);
+        self.body[i].v -= dv;
+        self.body[j].v += dv;
         if elastic {
             self.counters.tc_elastic += 1;
         }
@@ -510,8 +537,8 @@ impl<const D: usize> EdEngine<D> {
             self.update_rapid_dt();
         }
         if self.ncell == 1 {
-            self.pos[i] = self.pbox.wrap(self.pos[i]);
-            self.pos[j] = self.pbox.wrap(self.pos[j]);
+            self.body[i].x = self.pbox.wrap(self.body[i].x);
+            self.body[j].x = self.pbox.wrap(self.body[j].x);
         }
         self.repredict(i);
         self.repredict(j);
@@ -579,11 +606,11 @@ impl<const D: usize> Engine<D> for EdEngine<D> {
     }
 
     fn kinetic_energy(&self) -> f64 {
-        0.5 * self.mass * self.vel.iter().map(|v| v.norm_squared()).sum::<f64>()
+        0.5 * self.mass * self.body.iter().map(|b| b.v.norm_squared()).sum::<f64>()
     }
 
     fn momentum(&self) -> Vector<D> {
-        self.vel.iter().fold(Vector::<D>::zeros(), |s, v| s + v) * self.mass
+        self.body.iter().fold(Vector::<D>::zeros(), |s, b| s + b.v) * self.mass
     }
 
     fn collisions(&self) -> u64 {
@@ -601,8 +628,8 @@ impl<const D: usize> Engine<D> for EdEngine<D> {
             diameter: self.sigma_at(t),
             mass: self.mass,
             time: t,
-            positions: (0..self.pos.len()).map(|i| self.pbox.wrap(self.position_at(i, t))).collect(),
-            velocities: self.vel.clone(),
+            positions: (0..self.body.len()).map(|i| self.pbox.wrap(self.position_at(i, t))).collect(),
+            velocities: self.body.iter().map(|b| b.v).collect(),
             meta: Vec::new(),
         }
     }

@@ -4,36 +4,29 @@
 
 pub struct Tournament {
     leaves: usize,
-    /// Event time per leaf (padding leaves hold +∞).
-    keys: Vec<f64>,
-    /// `tree[1]` is the root; node `n` has children `2n`, `2n+1`; entries
-    /// are leaf indices. Leaves themselves are implicit at `leaves + i`.
-    tree: Vec<u32>,
+    /// Implicit binary tree: node `n` has children `2n`, `2n+1`; leaf `i` is
+    /// node `leaves + i`. Each node holds the winning (time, particle) of its
+    /// subtree, so a replay reads only sibling pairs, which share a cache line.
+    nodes: Vec<(f64, u32)>,
 }
 
 impl Tournament {
     pub fn new(n: usize) -> Self {
         let leaves = n.next_power_of_two().max(2);
-        let mut t = Self { leaves, keys: vec![f64::INFINITY; leaves], tree: vec![0; leaves] };
+        let mut nodes = vec![(f64::INFINITY, 0u32); 2 * leaves];
+        for i in 0..leaves {
+            nodes[leaves + i].1 = i as u32;
+        }
         for node in (1..leaves).rev() {
-            t.tree[node] = t.winner(t.child(2 * node), t.child(2 * node + 1));
+            nodes[node] = Self::winner(nodes[2 * node], nodes[2 * node + 1]);
         }
-        t
+        Self { leaves, nodes }
     }
 
     #[inline(always)]
-    fn child(&self, node: usize) -> u32 {
-        if node >= self.leaves {
-            (node - self.leaves) as u32
-        } else {
-            self.tree[node]
-        }
-    }
-
-    #[inline(always)]
-    fn winner(&self, a: u32, b: u32) -> u32 {
-        // Ties go to the lower index: deterministic.
-        if self.keys[b as usize] < self.keys[a as usize] {
+    fn winner(a: (f64, u32), b: (f64, u32)) -> (f64, u32) {
+        // Ties go to the left child, the lower index: deterministic.
+        if b.0 < a.0 {
             b
         } else {
             a
@@ -43,28 +36,29 @@ impl Tournament {
     /// Sets the key of leaf `i` and replays the matches above it.
     #[inline]
     pub fn update(&mut self, i: usize, key: f64) {
-        self.keys[i] = key;
-        let mut node = (self.leaves + i) / 2;
-        while node >= 1 {
-            let w = self.winner(self.child(2 * node), self.child(2 * node + 1));
-            // Same winner as before and it is not `i`: nothing above changes.
-            if w == self.tree[node] && w as usize != i {
+        let mut node = self.leaves + i;
+        self.nodes[node].0 = key;
+        while node > 1 {
+            let parent = node / 2;
+            let w = Self::winner(self.nodes[2 * parent], self.nodes[2 * parent + 1]);
+            // The subtree's winner and its time are unchanged: so is the rest.
+            if w.1 == self.nodes[parent].1 && w.0 == self.nodes[parent].0 {
                 return;
             }
-            self.tree[node] = w;
-            node /= 2;
+            self.nodes[parent] = w;
+            node = parent;
         }
     }
 
     /// The leaf with the smallest key and that key.
     #[inline(always)]
     pub fn min(&self) -> (usize, f64) {
-        let i = self.tree[1] as usize;
-        (i, self.keys[i])
+        let (k, i) = self.nodes[1];
+        (i as usize, k)
     }
 
     pub fn key(&self, i: usize) -> f64 {
-        self.keys[i]
+        self.nodes[self.leaves + i].0
     }
 }
 
