@@ -147,3 +147,45 @@ fn ed_and_md_run_from_one_initial_state() {
         assert!(summary["engines"]["md"][key].is_number(), "summary lacks md.{key}");
     }
 }
+
+#[test]
+fn sweep_with_replicas_writes_cases_index_and_intervals_whatever_the_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = format!("replicas = 4\n{}", SMALL.replace("tau_c0 = 0.1", "tau_c0 = [0.1, 0.3, 1.0]"));
+    std::fs::write(dir.path().join("sweep.toml"), scene).unwrap();
+    for (out, threads) in [("one", "1"), ("two", "2")] {
+        let o = Command::new(env!("CARGO_BIN_EXE_hardsoft"))
+            .current_dir(dir.path())
+            .env("RAYON_NUM_THREADS", threads)
+            .args(["run", "sweep.toml", "--out", out, "--quiet"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let root = dir.path().join("one");
+    let index = std::fs::read_to_string(root.join("sweep.csv")).unwrap();
+    assert!(index.starts_with("case,folder,status,ed.tau_c0,E_final_ed"), "{index}");
+    assert_eq!(index.lines().count(), 4);
+    for case in ["tau_c0=0.1", "tau_c0=0.3", "tau_c0=1"] {
+        let c = root.join(case);
+        let mean = std::fs::read_to_string(c.join("ed.csv")).unwrap();
+        assert!(mean.lines().next().unwrap().ends_with("E_se,E_lo,E_hi"), "{case}");
+        for k in 0..4 {
+            assert!(c.join(format!("replicas/{k}/ed.csv")).is_file(), "{case} replica {k}");
+        }
+        // Bit-identical whatever the number of threads.
+        let other = std::fs::read(dir.path().join("two").join(case).join("ed.csv")).unwrap();
+        assert_eq!(mean.as_bytes(), &other[..], "{case}");
+        // The interval holds the mean; later rows have a positive spread.
+        let last: Vec<f64> = mean.lines().last().unwrap().split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
+        let n = last.len();
+        assert!(last[n - 3] > 0.0 && last[n - 2] < last[2] && last[2] < last[n - 1]);
+    }
+    // All cases start from the same four initial states.
+    for k in 0..4 {
+        assert!(root.join(format!("replicas/{k}/initial_state.txt")).is_file());
+    }
+    // The longer contact time cools slower (TC model): E rises with τ_c0.
+    let e: Vec<f64> = index.lines().skip(1).map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
+    assert!(e[0] < e[1] && e[1] < e[2], "{e:?}");
+}

@@ -3,20 +3,14 @@
 //! summary.
 
 use crate::output::num;
-use crate::run::{final_values, progress_bar, sample_series, Grid};
-use hardsoft_core::{Engine, EngineError, Scene, State};
+use crate::run::{final_values, progress_bar, sample_series, EngineRun, Grid};
+use hardsoft_core::{Engine, Scene, State};
 use hardsoft_md::{effective_contact, MdConfig, MdEngine};
-use serde_json::{json, Value};
+use serde_json::json;
 use std::path::Path;
 use std::time::Instant;
 
-pub fn run_md<const D: usize>(
-    scene: &Scene,
-    state: &State<D>,
-    grid: &Grid,
-    out: &Path,
-    progress: bool,
-) -> anyhow::Result<(Value, Option<EngineError>)> {
+pub fn run_md<const D: usize>(scene: &Scene, state: &State<D>, grid: &Grid, out: &Path, progress: bool) -> EngineRun {
     let config = MdConfig::from_scene(scene)?;
     let mut md = MdEngine::new(state, config)?;
     let law = *md.contact_law();
@@ -60,5 +54,5 @@ pub fn run_md<const D: usize>(
             "contact_time_range": sweep.duration_range(),
         });
     }
-    Ok((summary, error))
+    Ok((summary, table, error))
 }

@@ -7,7 +7,9 @@ use hardsoft_core::scene::{EngineKind, Spacing, StopAt};
 use hardsoft_core::{Engine, EngineError, Scene, State, Target};
 use hardsoft_ed::{init::initial_state, EdConfig, EdEngine};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
 use serde_json::{json, Value};
+use statrs::distribution::{ContinuousCDF, StudentsT};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -165,41 +167,131 @@ pub fn sampling_grid(scene: &Scene) -> Grid {
     }
 }
 
+/// One replica's shared initial state.
+struct Start<const D: usize> {
+    state: State<D>,
+    sha: String,
+    info: Value,
+    wall: f64,
+}
+
+/// One engine's outcome in one replica.
+struct EngineOutcome {
+    kind: EngineKind,
+    summary: Value,
+    table: Table,
+    error: Option<String>,
+}
+
+/// `base` itself for a single replica, else `base/replicas/<k>`.
+fn replica_dir(base: &Path, replicas: usize, k: usize) -> PathBuf {
+    if replicas == 1 {
+        base.to_path_buf()
+    } else {
+        base.join("replicas").join(k.to_string())
+    }
+}
+
 fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunResult> {
     let started = Instant::now();
     let out = &opts.out;
-    write_atomic(&out.join("scene.toml"), scene.to_toml().as_bytes())?;
-    let t_init = Instant::now();
-    let (state, init_info) = obtain_state::<D>(scene, opts.state.as_deref(), opts.progress)?;
-    let init_wall = t_init.elapsed().as_secs_f64();
-    let state_text = state.to_text();
-    write_atomic(&out.join(STATE_FILE), state_text.as_bytes())?;
-    let state_sha = hardsoft_core::state::sha256_hex(state_text.as_bytes());
-
-    let grid = sampling_grid(scene);
-    let mut engines_summary = serde_json::Map::new();
-    let mut engines_wall = serde_json::Map::new();
-    let mut failure: Option<String> = None;
-    for kind in &scene.engines {
-        let t_engine = Instant::now();
-        let result = match kind {
-            EngineKind::Ed => run_ed::<D>(scene, &state, &grid, out, opts.progress),
-            EngineKind::Md => crate::md::run_md::<D>(scene, &state, &grid, out, opts.progress),
-            EngineKind::Lammps | EngineKind::Liggghts => unreachable!("refused above"),
-        };
-        let wall = t_engine.elapsed().as_secs_f64();
-        engines_wall.insert(kind.name().into(), json!(wall));
-        let (mut summary, error) = result?;
-        summary["wall_s"] = json!(wall);
-        if let Some(e) = &error {
-            summary["status"] = json!("failed");
-            summary["error"] = json!(e.to_string());
-            failure.get_or_insert_with(|| format!("{} engine: {e}", kind.name()));
-        } else {
-            summary["status"] = json!("ok");
-        }
-        engines_summary.insert(kind.name().into(), summary);
+    let m = scene.replicas;
+    if opts.state.is_some() && m > 1 {
+        bail!("--state gives one initial state, but the scene asks for replicas = {m}");
     }
+    write_atomic(&out.join("scene.toml"), scene.to_toml().as_bytes())?;
+    // The initial states, one per replica, shared by every case and engine.
+    let starts: Vec<Start<D>> = (0..m)
+        .into_par_iter()
+        .map(|k| {
+            let t = Instant::now();
+            let mut sk = scene.clone();
+            sk.seed = scene.replica_seed(k);
+            let (state, info) = obtain_state::<D>(&sk, opts.state.as_deref(), opts.progress && m == 1)?;
+            let text = state.to_text();
+            let dir = replica_dir(out, m, k);
+            std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+            write_atomic(&dir.join(STATE_FILE), text.as_bytes())?;
+            let sha = hardsoft_core::state::sha256_hex(text.as_bytes());
+            Ok(Start { state, sha, info, wall: t.elapsed().as_secs_f64() })
+        })
+        .collect::<anyhow::Result<_>>()?;
+
+    let sweep = scene.is_sweep();
+    let mut failure: Option<String> = None;
+    let mut cases_summary = Vec::new();
+    let mut sweep_rows = Table::new(&["case", "folder", "status"]);
+    let swept_keys: Vec<&str> = scene.swept().iter().map(|(k, _)| *k).collect();
+    sweep_rows.header.extend(swept_keys.iter().map(|k| k.to_string()));
+    sweep_rows.header.extend(scene.engines.iter().map(|e| format!("E_final_{}", e.name())));
+    for (ci, case) in scene.cases().iter().enumerate() {
+        let case_dir = if sweep { out.join(&case.label) } else { out.clone() };
+        let grid = sampling_grid(&case.scene);
+        let pb = progress_bar(opts.progress && m > 1, m as u64, "replicas");
+        let outcomes: Vec<Vec<EngineOutcome>> = (0..m)
+            .into_par_iter()
+            .map(|k| {
+                let dir = replica_dir(&case_dir, m, k);
+                std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+                let r = run_engines::<D>(&case.scene, &starts[k].state, &grid, &dir, opts.progress && m == 1);
+                pb.inc(1);
+                r
+            })
+            .collect::<anyhow::Result<_>>()?;
+        pb.finish_and_clear();
+        let mut engines_summary = serde_json::Map::new();
+        for (e, kind) in case.scene.engines.iter().enumerate() {
+            let per: Vec<&EngineOutcome> = outcomes.iter().map(|r| &r[e]).collect();
+            for (k, o) in per.iter().enumerate() {
+                if let Some(err) = &o.error {
+                    let rep = if m > 1 { format!(" (replica {k})") } else { String::new() };
+                    let at = if sweep { format!(" [{}]", case.label) } else { String::new() };
+                    failure.get_or_insert_with(|| format!("{} engine{rep}{at}: {err}", kind.name()));
+                }
+            }
+            let summary = if m == 1 {
+                per[0].summary.clone()
+            } else {
+                let tables: Vec<&Table> = per.iter().map(|o| &o.table).collect();
+                let mean = mean_table(&tables)?;
+                mean.write(&case_dir.join(format!("{}.csv", kind.name())))?;
+                json!({
+                    "final": final_values(&mean),
+                    "status": if per.iter().any(|o| o.error.is_some()) { "failed" } else { "ok" },
+                    "replicas": per.iter().map(|o| o.summary.clone()).collect::<Vec<_>>(),
+                })
+            };
+            engines_summary.insert(kind.name().into(), summary);
+        }
+        let status = if outcomes.iter().flatten().any(|o| o.error.is_some()) { "failed" } else { "ok" };
+        let case_summary = json!({
+            "scene": name,
+            "case": case.label,
+            "status": status,
+            "dim": D,
+            "particles": scene.particles,
+            "volume_fraction": scene.volume_fraction,
+            "restitution": scene.restitution,
+            "replicas": m,
+            "enskog_time0": scene.enskog_time0(),
+            "initial_state_sha256": starts.iter().map(|s| s.sha.clone()).collect::<Vec<_>>(),
+            "engines": engines_summary,
+        });
+        if sweep {
+            write_json(&case_dir.join("summary.json"), &case_summary)?;
+            let mut row = vec![ci.to_string(), case.label.clone(), status.to_string()];
+            row.extend(case.values.iter().map(|(_, x)| num(*x)));
+            row.extend(
+                case.scene.engines.iter().map(|e| opt_num(case_summary["engines"][e.name()]["final"]["E"].as_f64())),
+            );
+            sweep_rows.push(row);
+        }
+        cases_summary.push(case_summary);
+    }
+    if sweep {
+        sweep_rows.write(&out.join("sweep.csv"))?;
+    }
+    let init_wall: f64 = starts.iter().map(|s| s.wall).sum();
     let provenance = json!({
         "program": "hardsoft",
         "version": env!("CARGO_PKG_VERSION"),
@@ -207,28 +299,93 @@ fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyh
         "command_line": std::env::args().collect::<Vec<_>>(),
         "scene": name,
         "seed": scene.seed,
-        "initial_state": { "file": STATE_FILE, "sha256": state_sha, "wall_s": init_wall, "how": init_info },
+        "replica_seeds": (0..m).map(|k| scene.replica_seed(k)).collect::<Vec<_>>(),
+        "initial_state": if m == 1 {
+            json!({ "file": STATE_FILE, "sha256": starts[0].sha, "wall_s": starts[0].wall, "how": starts[0].info })
+        } else {
+            json!((0..m).map(|k| json!({
+                "file": format!("replicas/{k}/{STATE_FILE}"),
+                "sha256": starts[k].sha,
+                "wall_s": starts[k].wall,
+                "how": starts[k].info,
+            })).collect::<Vec<_>>())
+        },
         "machine": machine(),
-        "wall_s": { "initial_state": init_wall, "engines": engines_wall, "total": started.elapsed().as_secs_f64() },
+        "threads": rayon::current_num_threads(),
+        "wall_s": { "initial_states": init_wall, "total": started.elapsed().as_secs_f64() },
     });
     write_json(&out.join("provenance.json"), &provenance)?;
-    let summary = json!({
-        "scene": name,
-        "status": if failure.is_some() { "failed" } else { "ok" },
-        "dim": D,
-        "particles": scene.particles,
-        "volume_fraction": scene.volume_fraction,
-        "restitution": scene.restitution,
-        "enskog_time0": scene.enskog_time0(),
-        "initial_state_sha256": state_sha,
-        "engines": engines_summary,
-        "wall_s": started.elapsed().as_secs_f64(),
-    });
+    let mut summary = if sweep {
+        json!({
+            "scene": name,
+            "status": if failure.is_some() { "failed" } else { "ok" },
+            "swept": swept_keys,
+            "cases": cases_summary,
+        })
+    } else {
+        cases_summary.pop().expect("one case")
+    };
+    summary["wall_s"] = json!(started.elapsed().as_secs_f64());
     write_json(&out.join("summary.json"), &summary)?;
     if let Some(f) = failure {
-        bail!("{f}\n(the rows up to the failure are in {}; summary.json says what happened)", out.display());
+        bail!("{f}\n(the rows up to the failure are kept in {}; summary.json says what happened)", out.display());
     }
     Ok(RunResult { out: out.clone(), summary })
+}
+
+/// Every engine of the scene from one initial state, into `dir`.
+fn run_engines<const D: usize>(
+    scene: &Scene,
+    state: &State<D>,
+    grid: &Grid,
+    dir: &Path,
+    progress: bool,
+) -> anyhow::Result<Vec<EngineOutcome>> {
+    let mut out = Vec::new();
+    for kind in &scene.engines {
+        let t = Instant::now();
+        let (mut summary, table, error) = match kind {
+            EngineKind::Ed => run_ed::<D>(scene, state, grid, dir, progress)?,
+            EngineKind::Md => crate::md::run_md::<D>(scene, state, grid, dir, progress)?,
+            EngineKind::Lammps | EngineKind::Liggghts => unreachable!("refused before the run"),
+        };
+        summary["wall_s"] = json!(t.elapsed().as_secs_f64());
+        summary["status"] = json!(if error.is_some() { "failed" } else { "ok" });
+        if let Some(e) = &error {
+            summary["error"] = json!(e.to_string());
+        }
+        out.push(EngineOutcome { kind: *kind, summary, table, error: error.map(|e| e.to_string()) });
+    }
+    debug_assert!(out.iter().zip(&scene.engines).all(|(o, k)| o.kind == *k));
+    Ok(out)
+}
+
+/// The mean over replicas, row by row on their common grid (rows beyond
+/// the shortest replica are left out), with `E_se,E_lo,E_hi`: the standard
+/// error of `E` and its 95 % Student-t interval.
+pub fn mean_table(tables: &[&Table]) -> anyhow::Result<Table> {
+    let m = tables.len();
+    anyhow::ensure!(m >= 2, "a mean over replicas needs at least two");
+    let mut header: Vec<&str> = tables[0].header.iter().map(String::as_str).collect();
+    header.extend_from_slice(&["E_se", "E_lo", "E_hi"]);
+    let mut out = Table::new(&header);
+    let rows = tables.iter().map(|t| t.rows.len()).min().unwrap_or(0);
+    let e_col = tables[0].header.iter().position(|h| h == "E").context("series lacks an E column")?;
+    let t975 = StudentsT::new(0.0, 1.0, (m - 1) as f64)?.inverse_cdf(0.975);
+    for r in 0..rows {
+        let mut row = Vec::with_capacity(header.len());
+        for c in 0..tables[0].header.len() {
+            let vals: Option<Vec<f64>> = tables.iter().map(|t| t.rows[r][c].parse::<f64>().ok()).collect();
+            row.push(vals.map(|v| num(v.iter().sum::<f64>() / m as f64)).unwrap_or_default());
+        }
+        let e: Vec<f64> = tables.iter().map(|t| t.rows[r][e_col].parse::<f64>().unwrap_or(f64::NAN)).collect();
+        let mean = e.iter().sum::<f64>() / m as f64;
+        let var = e.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1) as f64;
+        let se = (var / m as f64).sqrt();
+        row.extend([num(se), num(mean - t975 * se), num(mean + t975 * se)]);
+        out.push(row);
+    }
+    Ok(out)
 }
 
 /// Drives any engine over the sampling grid and collects the base columns,
@@ -299,7 +456,8 @@ pub fn final_values(table: &Table) -> Value {
     })
 }
 
-type EngineRun = anyhow::Result<(Value, Option<EngineError>)>;
+/// An engine's summary, its series, and the error that stopped it, if any.
+pub type EngineRun = anyhow::Result<(Value, Table, Option<EngineError>)>;
 
 fn run_ed<const D: usize>(scene: &Scene, state: &State<D>, grid: &Grid, out: &Path, progress: bool) -> EngineRun {
     let config = EdConfig { restitution: scene.restitution, contact_time: scene.ed_contact_time() };
@@ -322,7 +480,7 @@ fn run_ed<const D: usize>(scene: &Scene, state: &State<D>, grid: &Grid, out: &Pa
         "collisions_per_s": c.collisions as f64 / wall,
         "final_momentum_per_particle": ed.momentum().norm() / scene.particles as f64,
     });
-    Ok((summary, error))
+    Ok((summary, table, error))
 }
 
 fn machine() -> Value {
@@ -350,17 +508,23 @@ pub fn initial_state_text(scene: &Scene, progress: bool) -> anyhow::Result<Strin
 /// A few lines for the terminal after a run.
 pub fn describe(result: &RunResult) -> String {
     let mut s = format!("run written to {}", result.out.display());
-    if let Some(engines) = result.summary["engines"].as_object() {
-        for (name, e) in engines {
-            let f = &e["final"];
-            s.push_str(&format!(
-                "\n  {name}: t = {}, tau = {}, E = {}, collisions per particle = {}, wall {:.2} s",
-                f["t"],
-                f["tau"],
-                f["E"],
-                f["collisions_per_particle"],
-                e["wall_s"].as_f64().unwrap_or(0.0)
-            ));
+    let cases: Vec<&Value> = match result.summary["cases"].as_array() {
+        Some(c) => c.iter().collect(),
+        None => vec![&result.summary],
+    };
+    for case in cases {
+        let label = case["case"].as_str().filter(|l| !l.is_empty()).map(|l| format!(" [{l}]")).unwrap_or_default();
+        if let Some(engines) = case["engines"].as_object() {
+            for (name, e) in engines {
+                let f = &e["final"];
+                s.push_str(&format!(
+                    "\n  {name}{label}: t = {}, tau = {}, E = {}, collisions per particle = {}",
+                    f["t"], f["tau"], f["E"], f["collisions_per_particle"]
+                ));
+                if let Some(w) = e["wall_s"].as_f64() {
+                    s.push_str(&format!(", wall {w:.2} s"));
+                }
+            }
         }
     }
     s

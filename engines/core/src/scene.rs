@@ -26,8 +26,77 @@ impl EngineKind {
     }
 }
 
+/// A number, or a list of numbers for a sweep (one case per value).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Param {
+    One(f64),
+    Many(Vec<f64>),
+}
+
+impl Param {
+    /// The value of a single case (the first value of a list).
+    pub fn first(&self) -> f64 {
+        match self {
+            Param::One(x) => *x,
+            Param::Many(v) => v.first().copied().unwrap_or(f64::NAN),
+        }
+    }
+
+    pub fn values(&self) -> Vec<f64> {
+        match self {
+            Param::One(x) => vec![*x],
+            Param::Many(v) => v.clone(),
+        }
+    }
+
+    pub fn is_sweep(&self) -> bool {
+        matches!(self, Param::Many(_))
+    }
+}
+
+impl Serialize for Param {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Param::One(x) => s.serialize_f64(*x),
+            Param::Many(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Param {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Param;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or a list of numbers (a sweep)")
+            }
+            fn visit_f64<E>(self, x: f64) -> Result<Param, E> {
+                Ok(Param::One(x))
+            }
+            fn visit_i64<E>(self, x: i64) -> Result<Param, E> {
+                Ok(Param::One(x as f64))
+            }
+            fn visit_u64<E>(self, x: u64) -> Result<Param, E> {
+                Ok(Param::One(x as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Param, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = seq.next_element::<f64>()? {
+                    v.push(x);
+                }
+                Ok(Param::Many(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 fn one() -> f64 {
     1.0
+}
+fn one_usize() -> usize {
+    1
 }
 fn one_u64() -> u64 {
     1
@@ -60,6 +129,9 @@ pub struct Scene {
     pub mass: f64,
     #[serde(default = "ed_only")]
     pub engines: Vec<EngineKind>,
+    /// Independent replicas (seeds derived from `seed`), run in parallel.
+    #[serde(default = "one_usize")]
+    pub replicas: usize,
     #[serde(default)]
     pub init: Init,
     pub stop: Stop,
@@ -114,26 +186,27 @@ pub enum StopAt {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EdSection {
-    /// `t_c` of the TC model (Sec. 2.4).
+    /// `t_c` of the TC model (Sec. 2.4); a list sweeps it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub contact_time: Option<f64>,
-    /// `t_c / t_E(0)`.
+    pub contact_time: Option<Param>,
+    /// `t_c / t_E(0)`; a list sweeps it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub tau_c0: Option<f64>,
+    pub tau_c0: Option<Param>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MdSection {
-    /// Duration `t_c` of one binary contact.
+    /// Duration `t_c` of one binary contact; a list sweeps it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub contact_time: Option<f64>,
-    /// `t_c / t_E(0)`.
+    pub contact_time: Option<Param>,
+    /// `t_c / t_E(0)`; a list sweeps it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub tau_c0: Option<f64>,
-    /// Steps per contact duration (default 50 when `dt` is not given).
+    pub tau_c0: Option<Param>,
+    /// Steps per contact duration (default 50 when `dt` is not given); a
+    /// list sweeps it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub steps_per_contact: Option<f64>,
+    pub steps_per_contact: Option<Param>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dt: Option<f64>,
     /// Clamp the contact force to `F ≥ 0` (no attraction at the end of a contact).
@@ -200,6 +273,20 @@ fn invalid(field: &str, value: impl std::fmt::Display, reason: impl Into<String>
 /// packing (≈ 0.84 in 2D, ≈ 0.64 in 3D) so the growth does not jam.
 pub const COMPRESSION_CAP_2D: f64 = 0.82;
 pub const COMPRESSION_CAP_3D: f64 = 0.62;
+
+/// Largest ensemble a scene may ask for.
+pub const MAX_REPLICAS: usize = 10_000;
+
+/// One case of a sweep: its folder name, the swept values, the scene with
+/// those values in place of the lists.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Case {
+    /// `<key>=<value>` (joined by `,` when several keys are swept); empty
+    /// when nothing is swept.
+    pub label: String,
+    pub values: Vec<(&'static str, f64)>,
+    pub scene: Scene,
+}
 
 /// Largest particle count a scene may ask for (memory of one state file).
 pub const MAX_PARTICLES: usize = 100_000_000;
@@ -300,6 +387,10 @@ impl Scene {
         if t < 0.0 {
             return Err(invalid("init.thermalize_collisions", t, "must be zero or positive"));
         }
+        if self.replicas == 0 || self.replicas > MAX_REPLICAS {
+            return Err(invalid("replicas", self.replicas, format!("must lie in [1, {MAX_REPLICAS}]")));
+        }
+        self.validate_sweep()?;
         self.validate_stop()?;
         self.validate_ed()?;
         self.validate_md()?;
@@ -311,6 +402,86 @@ impl Scene {
             ));
         }
         Ok(())
+    }
+
+    /// The swept keys (full name, values).
+    pub fn swept(&self) -> Vec<(&'static str, Vec<f64>)> {
+        let keys: [(&'static str, &Option<Param>); 5] = [
+            ("ed.contact_time", &self.ed.contact_time),
+            ("ed.tau_c0", &self.ed.tau_c0),
+            ("md.contact_time", &self.md.contact_time),
+            ("md.tau_c0", &self.md.tau_c0),
+            ("md.steps_per_contact", &self.md.steps_per_contact),
+        ];
+        keys.iter().filter_map(|(k, p)| p.as_ref().filter(|p| p.is_sweep()).map(|p| (*k, p.values()))).collect()
+    }
+
+    pub fn is_sweep(&self) -> bool {
+        !self.swept().is_empty()
+    }
+
+    fn validate_sweep(&self) -> Result<(), SceneError> {
+        let swept = self.swept();
+        for (k, v) in &swept {
+            if v.is_empty() {
+                return Err(invalid(k, "[]", "a sweep needs at least one value"));
+            }
+            if v.len() > 1000 {
+                return Err(invalid(k, format!("[{} values]", v.len()), "a sweep may have at most 1000 values"));
+            }
+        }
+        if let Some((k0, v0)) = swept.first() {
+            for (k, v) in &swept[1..] {
+                if v.len() != v0.len() {
+                    return Err(invalid(
+                        k,
+                        format!("{v:?}"),
+                        format!(
+                            "is swept together with `{k0}` ({} values) and must have as many values, not {}",
+                            v0.len(),
+                            v.len()
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The cases of a sweep (swept keys go together, value by value); one
+    /// case with an empty label when nothing is swept.
+    pub fn cases(&self) -> Vec<Case> {
+        let swept = self.swept();
+        let n = swept.first().map(|(_, v)| v.len()).unwrap_or(1);
+        (0..n)
+            .map(|i| {
+                let values: Vec<(&'static str, f64)> = swept.iter().map(|(k, v)| (*k, v[i])).collect();
+                let mut scene = self.clone();
+                for (k, x) in &values {
+                    let slot = match *k {
+                        "ed.contact_time" => &mut scene.ed.contact_time,
+                        "ed.tau_c0" => &mut scene.ed.tau_c0,
+                        "md.contact_time" => &mut scene.md.contact_time,
+                        "md.tau_c0" => &mut scene.md.tau_c0,
+                        _ => &mut scene.md.steps_per_contact,
+                    };
+                    *slot = Some(Param::One(*x));
+                }
+                Case { label: case_label(&values), values, scene }
+            })
+            .collect()
+    }
+
+    /// Seed of replica `k`: the scene's seed for replica 0, then
+    /// independent streams derived from it (SplitMix64).
+    pub fn replica_seed(&self, k: usize) -> u64 {
+        if k == 0 {
+            return self.seed;
+        }
+        let mut z = self.seed.wrapping_add((k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
     }
 
     fn validate_stop(&self) -> Result<(), SceneError> {
@@ -350,8 +521,8 @@ impl Scene {
         if e.contact_time.is_some() && e.tau_c0.is_some() {
             return Err(invalid("ed", "{contact_time, tau_c0}", "give `contact_time` or `tau_c0`, not both"));
         }
-        for (field, v) in [("ed.contact_time", e.contact_time), ("ed.tau_c0", e.tau_c0)] {
-            if let Some(v) = v {
+        for (field, p) in [("ed.contact_time", &e.contact_time), ("ed.tau_c0", &e.tau_c0)] {
+            for v in p.iter().flat_map(|p| p.values()) {
                 if !v.is_finite() || v < 0.0 {
                     return Err(invalid(field, v, "must be zero or a positive finite number"));
                 }
@@ -369,13 +540,13 @@ impl Scene {
         if m.steps_per_contact.is_some() && m.dt.is_some() {
             return Err(invalid("md", "{steps_per_contact, dt}", "give `steps_per_contact` or `dt`, not both"));
         }
-        for (field, v) in [
-            ("md.contact_time", m.contact_time),
-            ("md.tau_c0", m.tau_c0),
-            ("md.steps_per_contact", m.steps_per_contact),
-            ("md.dt", m.dt),
+        for (field, p) in [
+            ("md.contact_time", m.contact_time.clone()),
+            ("md.tau_c0", m.tau_c0.clone()),
+            ("md.steps_per_contact", m.steps_per_contact.clone()),
+            ("md.dt", m.dt.map(Param::One)),
         ] {
-            if let Some(v) = v {
+            for v in p.iter().flat_map(|p| p.values()) {
                 if !v.is_finite() || v <= 0.0 {
                     return Err(invalid(field, v, "must be a positive finite number"));
                 }
@@ -433,17 +604,24 @@ impl Scene {
 
     /// `t_c` of the TC model (0 when not given).
     pub fn ed_contact_time(&self) -> f64 {
-        self.ed.contact_time.or(self.ed.tau_c0.map(|x| x * self.enskog_time0())).unwrap_or(0.0)
+        let e = &self.ed;
+        e.contact_time
+            .as_ref()
+            .map(Param::first)
+            .or(e.tau_c0.as_ref().map(|x| x.first() * self.enskog_time0()))
+            .unwrap_or(0.0)
     }
 
     /// Soft-sphere contact duration, when the scene gives one.
     pub fn md_contact_time(&self) -> Option<f64> {
-        self.md.contact_time.or(self.md.tau_c0.map(|x| x * self.enskog_time0()))
+        let m = &self.md;
+        m.contact_time.as_ref().map(Param::first).or(m.tau_c0.as_ref().map(|x| x.first() * self.enskog_time0()))
     }
 
     /// Soft-sphere step: `dt`, or `t_c / steps_per_contact` (default 50).
     pub fn md_dt(&self) -> Option<f64> {
-        self.md.dt.or(self.md_contact_time().map(|tc| tc / self.md.steps_per_contact.unwrap_or(50.0)))
+        let spc = self.md.steps_per_contact.as_ref().map(Param::first).unwrap_or(50.0);
+        self.md.dt.or(self.md_contact_time().map(|tc| tc / spc))
     }
 
     /// Scaled time τ at simulated time `t` (None for r = 1).
@@ -469,9 +647,49 @@ impl Scene {
     }
 }
 
+/// `tau_c0=0.3` when the swept keys share a name and a value (ED and MD at
+/// the same `τ_c(0)`), else the full keys: `ed.tau_c0=0.1,md.tau_c0=0.3`.
+fn case_label(values: &[(&'static str, f64)]) -> String {
+    let bare = |k: &str| k.rsplit('.').next().unwrap_or(k).to_string();
+    let same = values.windows(2).all(|w| bare(w[0].0) == bare(w[1].0) && w[0].1 == w[1].1);
+    if same {
+        values.first().map(|(k, x)| format!("{}={x}", bare(k))).unwrap_or_default()
+    } else {
+        values.iter().map(|(k, x)| format!("{k}={x}")).collect::<Vec<_>>().join(",")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sweeps_expand_into_labelled_cases() {
+        let s = Scene::from_toml(&format!(
+            "{GOOD}engines = [\"ed\", \"md\"]\n[ed]\ntau_c0 = [0.1, 0.3, 1.0]\n[md]\ntau_c0 = [0.1, 0.3, 1.0]\n"
+        ));
+        // engines after a table belongs to the table: expect the error, then fix the order.
+        assert!(s.is_err());
+        let text = format!("engines = [\"ed\", \"md\"]\nreplicas = 4\n{GOOD}[ed]\ntau_c0 = [0.1, 0.3, 1]\n[md]\ntau_c0 = [0.1, 0.3, 1]\n");
+        let s = Scene::from_toml(&text).unwrap();
+        let cases = s.cases();
+        let labels: Vec<&str> = cases.iter().map(|c| c.label.as_str()).collect();
+        assert_eq!(labels, ["tau_c0=0.1", "tau_c0=0.3", "tau_c0=1"]);
+        assert_eq!(cases[1].scene.md_contact_time(), Some(0.3 * s.enskog_time0()));
+        assert!(!cases[2].scene.is_sweep());
+        let mixed =
+            text.replace("[md]\ntau_c0 = [0.1, 0.3, 1]", "[md]\ntau_c0 = 0.01\nsteps_per_contact = [20, 50, 100]");
+        let labels: Vec<String> = Scene::from_toml(&mixed).unwrap().cases().into_iter().map(|c| c.label).collect();
+        assert_eq!(labels[0], "ed.tau_c0=0.1,md.steps_per_contact=20");
+        let uneven = text.replace("[md]\ntau_c0 = [0.1, 0.3, 1]", "[md]\ntau_c0 = [0.1, 0.3]");
+        let e = Scene::from_toml(&uneven).unwrap_err().to_string();
+        assert!(e.contains("must have as many values"), "{e}");
+        // Replica seeds: reproducible, distinct, replica 0 keeps the seed.
+        assert_eq!(s.replica_seed(0), s.seed);
+        let seeds: std::collections::HashSet<u64> = (0..4).map(|k| s.replica_seed(k)).collect();
+        assert_eq!(seeds.len(), 4);
+        assert_eq!(Scene::from_toml(&s.to_toml()).unwrap(), s);
+    }
 
     const GOOD: &str = r#"
 dim = 3

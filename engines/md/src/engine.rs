@@ -12,6 +12,16 @@
 //! Steps 1–4 write into spare buffers; only a step that passes every guard
 //! is committed (buffers swapped), so after an error the last good step is
 //! what the engine shows.
+//!
+//! Forces: a search over the half pair list (in blocks, ready to run on
+//! threads) collects the open contacts in pair order with their force; a
+//! serial pass then adds `+F` to `i` and `−F` to `j` in contact order.
+//! Contacts are few (0.01–0.3 per particle in the scenes of the paper), so
+//! the serial part is small, and every sum has one fixed order.
+//!
+//! The Verlet skin adapts at each rebuild to the fastest particle (see
+//! [`optimal_skin`]); the grid keeps the cell size of the first skin, so a
+//! cooling gas only ever shrinks it.
 
 use crate::law::ContactLaw;
 use crate::neighbour::{find_pair, Builder, Pair};
@@ -82,7 +92,7 @@ impl MdConfig {
 }
 
 /// One open contact of the step: pair `(i, j)` (`i < j`), the force on `i`
-/// (`−force` acts on `j`), and whether it opened this step.
+/// (`−force` acts on `j`), the overlap `δ`, and whether it opened this step.
 #[derive(Clone, Copy, Debug)]
 struct Contact<const D: usize> {
     /// Index in the pair list.
@@ -90,17 +100,18 @@ struct Contact<const D: usize> {
     i: u32,
     j: u32,
     force: Vector<D>,
+    overlap: f64,
     opened: bool,
 }
 
-/// Results of the contact search over a range of pairs.
+/// Results of the contact search over a block of pairs. Only quantities
+/// whose combination does not depend on how the pairs are split: counts,
+/// the first maximum, the first bad pair.
 #[derive(Clone, Copy, Debug)]
 struct Tally {
-    /// `Σ δ²` over contacts.
-    overlap_sq: f64,
     /// Contacts that opened this step.
     opened: u64,
-    /// Largest overlap `δ` and its pair.
+    /// Largest overlap `δ` and its pair (the first in pair order on ties).
     worst: f64,
     worst_pair: (u32, u32),
     /// First pair whose force is not finite.
@@ -108,9 +119,24 @@ struct Tally {
 }
 
 impl Tally {
-    const EMPTY: Tally =
-        Tally { overlap_sq: 0.0, opened: 0, worst: f64::NEG_INFINITY, worst_pair: (0, 0), bad_force: None };
+    const EMPTY: Tally = Tally { opened: 0, worst: f64::NEG_INFINITY, worst_pair: (0, 0), bad_force: None };
+
+    /// Combines with the tally of the next block.
+    fn absorb(&mut self, o: &Tally) {
+        self.opened += o.opened;
+        if o.worst > self.worst {
+            self.worst = o.worst;
+            self.worst_pair = o.worst_pair;
+        }
+        self.bad_force = self.bad_force.or(o.bad_force);
+    }
 }
+
+/// Pairs per block of the contact search. A parallel search runs blocks
+/// on threads, each into its own contact buffer, and concatenates the
+/// buffers in block order: the contact list, and with it every force sum
+/// (formed in contact order), is then the same for any thread count.
+const PAIR_BLOCK: usize = 4096;
 
 /// Constants of the pair force, in LAMMPS' form.
 #[derive(Clone, Copy, Debug)]
@@ -192,9 +218,8 @@ fn find_contacts<const D: usize>(
             }
             let opened = !(k < prev.len() && prev[k].pair == index);
             let (i, j) = (i as u32, j as u32);
-            out.push(Contact { pair: index, i, j, force, opened });
+            out.push(Contact { pair: index, i, j, force, overlap, opened });
             t.opened += u64::from(opened);
-            t.overlap_sq += overlap * overlap;
             if overlap > t.worst {
                 t.worst = overlap;
                 t.worst_pair = (i, j);
@@ -205,6 +230,27 @@ fn find_contacts<const D: usize>(
         }
     }
     t
+}
+
+/// The contact search over all pairs, block by block (serially here; see
+/// [`PAIR_BLOCK`]), into `out`.
+#[allow(clippy::too_many_arguments)]
+fn search_contacts<const D: usize>(
+    pf: &PairForce,
+    shifts: &[Vector<D>],
+    pairs: &[Pair],
+    x: &[Vector<D>],
+    v: &[Vector<D>],
+    prev: &[Contact<D>],
+    out: &mut Vec<Contact<D>>,
+    block: usize,
+) -> Tally {
+    out.clear();
+    let mut tally = Tally::EMPTY;
+    for (b, chunk) in pairs.chunks(block).enumerate() {
+        tally.absorb(&find_contacts(pf, shifts, chunk, b * block, x, v, prev, out));
+    }
+    tally
 }
 
 /// Soft frictionless spheres (3D) or disks (2D) with the linear
@@ -390,14 +436,14 @@ impl<const D: usize> MdEngine<D> {
         };
         engine.builder.build(&engine.x, &mut engine.pairs);
         engine.rebuilds = 1;
-        let mut tally = engine.evaluate_forces(false);
+        let (mut tally, overlap_sq) = engine.evaluate_forces(false);
         if let Err(detail) = engine.check_forces(&tally, false) {
             return Err(EngineError::Unphysical { time: engine.time0, detail: format!("initial state: {detail}") });
         }
         // Open contacts of the start are not collisions of the run.
         engine.contacts_next.iter_mut().for_each(|c| c.opened = false);
         tally.opened = 0;
-        engine.commit(&tally);
+        engine.commit(&tally, overlap_sq);
         Ok(engine)
     }
 
@@ -529,7 +575,7 @@ impl<const D: usize> MdEngine<D> {
             self.rebuild();
         }
         // 3. Forces from x(t+h) and v(t+h/2).
-        let tally = self.evaluate_forces(true);
+        let (tally, overlap_sq) = self.evaluate_forces(true);
         self.check_forces(&tally, true)?;
         // 4. final_integrate: v += dtfm·f. Forces were checked finite, so
         // only an overflow can make a velocity non-finite; the component
@@ -551,7 +597,7 @@ impl<const D: usize> MdEngine<D> {
         std::mem::swap(&mut self.x, &mut self.x_next);
         std::mem::swap(&mut self.v, &mut self.v_next);
         self.steps += 1;
-        self.commit(&tally);
+        self.commit(&tally, overlap_sq);
         Ok(())
     }
 
@@ -589,32 +635,33 @@ impl<const D: usize> MdEngine<D> {
 
     /// Contacts and forces (`f_next`) from `x_next`, `v_next` (or from `x`,
     /// `v` at the start).
-    fn evaluate_forces(&mut self, stepping: bool) -> Tally {
+    fn evaluate_forces(&mut self, stepping: bool) -> (Tally, f64) {
         let (x, v) = if stepping { (&self.x_next, &self.v_next) } else { (&self.x, &self.v) };
-        self.contacts_next.clear();
-        let tally = find_contacts(
+        let tally = search_contacts(
             &self.pair,
             &self.builder.shifts,
             &self.pairs,
-            0,
             x,
             v,
             &self.contacts,
             &mut self.contacts_next,
+            PAIR_BLOCK,
         );
-        // Newton's third law in contact order: the same sums for any split
-        // of the contact search.
+        // Newton's third law and Σ δ², in contact order: the same sums for
+        // any split of the contact search.
         self.f_next.fill(Vector::<D>::zeros());
+        let mut overlap_sq = 0.0;
         for c in &self.contacts_next {
             self.f_next[c.i as usize] += c.force;
             self.f_next[c.j as usize] -= c.force;
+            overlap_sq += c.overlap * c.overlap;
         }
-        tally
+        (tally, overlap_sq)
     }
 
     /// Makes the step in progress the current one: forces, contacts,
     /// collision counts, statistics.
-    fn commit(&mut self, t: &Tally) {
+    fn commit(&mut self, t: &Tally, overlap_sq: f64) {
         std::mem::swap(&mut self.f, &mut self.f_next);
         std::mem::swap(&mut self.contacts, &mut self.contacts_next);
         let mut multi = 0;
@@ -631,7 +678,7 @@ impl<const D: usize> MdEngine<D> {
         }
         self.collisions += t.opened;
         self.multi = multi;
-        self.overlap_sq = t.overlap_sq;
+        self.overlap_sq = overlap_sq;
         let worst = (t.worst / self.diameter).max(0.0);
         self.window_overlap = self.window_overlap.max(worst);
         self.run_overlap = self.run_overlap.max(worst);
@@ -780,6 +827,73 @@ impl<const D: usize> Engine<D> for MdEngine<D> {
             positions: self.x.iter().map(|x| self.pbox.wrap(*x)).collect(),
             velocities: self.v.clone(),
             meta: self.meta.clone(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hardsoft_core::lattice;
+
+    #[test]
+    fn the_contact_search_gives_the_same_bits_for_any_split() {
+        // What a parallel search would do: blocks into separate buffers,
+        // concatenated in order, tallies combined in order.
+        let n = 400;
+        let pbox = PeriodicBox::for_volume_fraction(3, n, 1.0, 0.35);
+        let lat = lattice::choose(3, n, 1.0, &pbox).unwrap();
+        let state = State::<3> {
+            pbox,
+            diameter: 1.0,
+            mass: 1.0,
+            time: 0.0,
+            positions: lat.positions(&pbox, n),
+            velocities: lattice::maxwellian_velocities(n, 1.0, 1.0, 4),
+            meta: vec![],
+        };
+        let cfg = MdConfig { contact_time: 0.1, restitution: 0.7, dt: 0.002, clamp: false, max_overlap: 0.5 };
+        let mut md = MdEngine::new(&state, cfg).unwrap();
+        md.advance(Target::Time(2.0)).unwrap();
+        assert!(md.open_contacts() > 20);
+        let search = |block: usize| {
+            let mut out = Vec::new();
+            let t =
+                search_contacts(&md.pair, &md.builder.shifts, &md.pairs, &md.x, &md.v, &md.contacts, &mut out, block);
+            let mut parts: Vec<Contact<3>> = Vec::new();
+            let mut combined = Tally::EMPTY;
+            for (b, chunk) in md.pairs.chunks(block).enumerate() {
+                let mut own = Vec::new();
+                combined.absorb(&find_contacts(
+                    &md.pair,
+                    &md.builder.shifts,
+                    chunk,
+                    b * block,
+                    &md.x,
+                    &md.v,
+                    &md.contacts,
+                    &mut own,
+                ));
+                parts.extend(own);
+            }
+            let bits = |c: &[Contact<3>]| -> Vec<(u32, u32, u32, [u64; 3], u64, bool)> {
+                c.iter()
+                    .map(|c| {
+                        let f = [c.force[0].to_bits(), c.force[1].to_bits(), c.force[2].to_bits()];
+                        (c.pair, c.i, c.j, f, c.overlap.to_bits(), c.opened)
+                    })
+                    .collect()
+            };
+            assert_eq!(bits(&out), bits(&parts));
+            assert_eq!(
+                (t.opened, t.worst.to_bits(), t.worst_pair),
+                (combined.opened, combined.worst.to_bits(), combined.worst_pair)
+            );
+            (bits(&out), t.opened, t.worst.to_bits(), t.worst_pair)
+        };
+        let whole = search(usize::MAX);
+        for block in [1, 7, 64, PAIR_BLOCK] {
+            assert_eq!(search(block), whole, "block {block}");
         }
     }
 }
