@@ -464,7 +464,35 @@ fn run_ed<const D: usize>(scene: &Scene, state: &State<D>, grid: &Grid, out: &Pa
     let mut ed = EdEngine::new(state, config)?;
     let pb = progress_bar(progress, scene.output.samples as u64, "ed");
     let t0 = Instant::now();
-    let (table, error) = sample_series::<D, _>(&mut ed, scene, grid, &[], |_| Vec::new(), &pb);
+    // Optional columns: the pressure when asked for, the fraction of
+    // collisions made elastic by the TC rule whenever TC is on.
+    let pressure = scene.observe.pressure;
+    let tc = config.contact_time > 0.0;
+    let mut extra_columns = Vec::new();
+    if pressure {
+        extra_columns.push("pressure");
+    }
+    if tc {
+        extra_columns.push("tc_elastic_fraction");
+    }
+    let (mut prev_t, mut prev_w, mut prev_k) = (ed.time(), ed.virial(), ed.kinetic_energy());
+    let (mut prev_c, mut prev_tc) = (ed.counters().collisions, ed.counters().tc_elastic);
+    let extra = |ed: &mut EdEngine<D>| {
+        let (t, w, k, c) = (ed.time(), ed.virial(), ed.kinetic_energy(), ed.counters());
+        let mut row = Vec::new();
+        if pressure {
+            // P = ΔW / (D N T̄ Δt) with T̄ = (K_a + K_b)/(D N), the
+            // trapezoidal mean over the interval: P = ΔW / ((K_a + K_b) Δt).
+            row.push(opt_num((t > prev_t).then(|| (w - prev_w) / ((prev_k + k) * (t - prev_t)))));
+        }
+        if tc {
+            let dc = c.collisions - prev_c;
+            row.push(opt_num((dc > 0).then(|| (c.tc_elastic - prev_tc) as f64 / dc as f64)));
+        }
+        (prev_t, prev_w, prev_k, prev_c, prev_tc) = (t, w, k, c.collisions, c.tc_elastic);
+        row
+    };
+    let (table, error) = sample_series::<D, _>(&mut ed, scene, grid, &extra_columns, extra, &pb);
     let wall = t0.elapsed().as_secs_f64();
     pb.finish_and_clear();
     table.write(&out.join("ed.csv"))?;

@@ -140,7 +140,19 @@ pub struct Scene {
     #[serde(default)]
     pub md: MdSection,
     #[serde(default)]
+    pub observe: Observe,
+    #[serde(default)]
     pub output: Output,
+}
+
+/// Observables beyond the basic series, computed only when asked for.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Observe {
+    /// Reduced pressure `P = p/(nT) − 1` from the collisional virial (ED),
+    /// column `pressure`.
+    #[serde(default)]
+    pub pressure: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

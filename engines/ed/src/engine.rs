@@ -94,6 +94,8 @@ pub struct EdEngine<const D: usize> {
     queue: Tournament,
     time: f64,
     counters: EdCounters,
+    /// Collisional virial `Σ r_ij · Δp_j` over all collisions (pressure).
+    virial: f64,
     rapid_dt: f64,
 }
 
@@ -167,6 +169,7 @@ impl<const D: usize> EdEngine<D> {
             queue: Tournament::new(n),
             time: state.time,
             counters: EdCounters::default(),
+            virial: 0.0,
             rapid_dt: 0.0,
         };
         let digits = |o: &[isize; D]| -> [u8; D] { std::array::from_fn(|k| (o[k] + 1) as u8) };
@@ -193,6 +196,12 @@ impl<const D: usize> EdEngine<D> {
 
     pub fn counters(&self) -> EdCounters {
         self.counters
+    }
+
+    /// Collisional virial `Σ r_ij · Δp_j` since the start: over an interval
+    /// Δt, the reduced pressure is `P = p/(nT) − 1 = ΔW / (D N T̄ Δt)`.
+    pub fn virial(&self) -> f64 {
+        self.virial
     }
 
     /// Time of each particle's last collision (−∞ if none).
@@ -517,6 +526,8 @@ impl<const D: usize> EdEngine<D> {
         let CollisionOutcome { dv } = collide(&r12, &self.body[i].v, &self.body[j].v, r, self.growth);
         self.body[i].v -= dv;
         self.body[j].v += dv;
+        // r_ij · Δp_j: the momentum transfer at contact distance.
+        self.virial += self.mass * r12.dot(&dv);
         if elastic {
             self.counters.tc_elastic += 1;
         }

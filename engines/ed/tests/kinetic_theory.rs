@@ -119,3 +119,26 @@ fn homogeneous_cooling_follows_haff_2d() {
         assert!((mean - 1.0).abs() < 0.02, "tau={tau}: {mean} ± {se}");
     }
 }
+
+#[test]
+fn elastic_pressure_matches_the_enskog_equation_of_state() {
+    // P = p/(nT) − 1 = 2ν g_2 (2D), 4ν g_3 (3D) for elastic hard spheres at
+    // fluid densities; measured from the collisional virial.
+    fn check<const D: usize>(nu: f64) -> f64 {
+        let scene = common::scene(D, 2000, nu, 1.0, 21, 50.0);
+        let s0 = common::start::<D>(&scene);
+        let mut ed = EdEngine::new(&s0, EdConfig { restitution: 1.0, contact_time: 0.0 }).unwrap();
+        ed.advance(Target::Collisions(200 * 1000)).unwrap();
+        let k = ed.kinetic_energy();
+        let p = ed.virial() / (2.0 * k * ed.time());
+        let theory = 2.0 * (D as f64 - 1.0) * nu * hardsoft_core::theory::contact_probability(D, nu);
+        p / theory - 1.0
+    }
+    for nu in [0.1, 0.25] {
+        let (r2, r3) = (check::<2>(nu), check::<3>(nu));
+        println!("nu={nu}: pressure vs Enskog EOS: 2D {r2:+.4}, 3D {r3:+.4}");
+        // Same statistics and g_D accuracy as the collision rate (P/P_E =
+        // f_c/f_E for hard spheres): 3 %.
+        assert!(r2.abs() < 0.03 && r3.abs() < 0.03, "nu={nu}: {r2} {r3}");
+    }
+}
