@@ -7,3 +7,4 @@ pub mod md;
 pub mod output;
 pub mod run;
 pub mod scenes;
+pub mod theory;
