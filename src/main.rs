@@ -3,7 +3,7 @@
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use hardsoft_validation::{run, scenes};
+use hardsoft_validation::{gates, run, scenes};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -45,6 +45,38 @@ enum Command {
     },
     /// List the built-in scenes, one line each.
     Scenes,
+    /// Write a LAMMPS or LIGGGHTS input deck and data file of the scene's
+    /// shared initial state (same contact law and step as `[md]`), to run
+    /// by hand.
+    Export {
+        /// `lammps` or `liggghts`.
+        code: String,
+        /// Scene file (TOML) or built-in scene name.
+        scene: String,
+        /// Folder for the deck (in.hardsoft) and data file (data.hardsoft).
+        #[arg(long)]
+        out: PathBuf,
+        /// Use this initial-state file instead of generating one.
+        #[arg(long)]
+        state: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Run the validation gates: each engine against kinetic theory and
+    /// against the other, with tolerances from statistics and measured
+    /// theory error. Exit status 0 when every gate passes, 1 otherwise.
+    Validate {
+        /// `ci` (under 10 minutes on 2 cores) or `full` (adds larger systems).
+        #[arg(long, default_value = "ci")]
+        suite: String,
+        /// Output folder: the gate runs, summary.json [default: runs/validate-<suite>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also write a JUnit XML file, one testcase per gate.
+        #[arg(long)]
+        junit: Option<PathBuf>,
+    },
     /// Write only the shared initial state of a scene (lattice, velocities,
     /// elastic thermalization).
     Init {
@@ -61,7 +93,8 @@ enum Command {
 
 fn main() -> ExitCode {
     match real_main() {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
         Err(e) => {
             eprintln!("hardsoft: error: {e:#}");
             ExitCode::FAILURE
@@ -69,22 +102,37 @@ fn main() -> ExitCode {
     }
 }
 
-fn real_main() -> anyhow::Result<()> {
+/// `Ok(false)`: ran, but a gate failed.
+fn real_main() -> anyhow::Result<bool> {
     match Cli::parse().command {
         Command::Run { scene, out, state, force, quiet } => {
             let (name, scene) = scenes::load(&scene)?;
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&name));
-            let opts = run::RunOptions { out, state, force, progress: !quiet };
+            let opts = run::RunOptions { out, state, force, progress: !quiet, break_tc_rule: false };
             let result = run::run(&name, &scene, &opts)?;
             println!("{}", run::describe(&result));
-            Ok(())
+            Ok(true)
         }
         Command::Scenes => {
             for (name, _) in scenes::BUILTIN {
                 let (_, s) = scenes::load(name)?;
                 println!("{name:<14} {}", s.description.as_deref().unwrap_or(""));
             }
-            Ok(())
+            Ok(true)
+        }
+        Command::Export { code, scene, out, state, quiet } => {
+            let (_, scene) = scenes::load(&scene)?;
+            let deck = run::export(&code, &scene, &out, state.as_deref(), !quiet)?;
+            println!("{deck}");
+            Ok(true)
+        }
+        Command::Validate { suite, out, junit } => {
+            let s = gates::parse_suite(&suite)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("validate-{suite}")));
+            let results = gates::validate(s, &out, gates::Faults::default(), None)?;
+            let passed = gates::write_reports(&results, &out, junit.as_deref())?;
+            print!("{}", gates::table(&results));
+            Ok(passed)
         }
         Command::Init { scene, out, quiet } => {
             let (_, scene) = scenes::load(&scene)?;
@@ -92,7 +140,7 @@ fn real_main() -> anyhow::Result<()> {
             hardsoft_validation::output::write_atomic(&out, text.as_bytes())
                 .with_context(|| format!("writing {}", out.display()))?;
             println!("wrote {} ({} particles, {}D)", out.display(), scene.particles, scene.dim);
-            Ok(())
+            Ok(true)
         }
     }
 }

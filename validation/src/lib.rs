@@ -3,8 +3,10 @@
 //! reports. Reaches the engines only through their public run/observe
 //! interface.
 
+pub mod gates;
 pub mod md;
 pub mod output;
+pub mod reference;
 pub mod run;
 pub mod scenes;
 pub mod theory;

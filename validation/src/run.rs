@@ -2,6 +2,7 @@
 //! written into one folder.
 
 use crate::output::{num, opt_num, write_atomic, write_json, Table};
+use crate::reference::{self, PairStyle, ReferenceCode, ReferenceOptions};
 use anyhow::{bail, Context};
 use hardsoft_core::scene::{EngineKind, Spacing, StopAt};
 use hardsoft_core::{Engine, EngineError, Scene, State, Target};
@@ -26,6 +27,9 @@ pub struct RunOptions {
     pub force: bool,
     /// Draw progress bars (only on a terminal).
     pub progress: bool,
+    /// Test-only: run the ED without the TC rule whatever the scene says,
+    /// so that the tests can check that the TC gates catch it.
+    pub break_tc_rule: bool,
 }
 
 /// What a finished run reports back.
@@ -38,9 +42,10 @@ pub struct RunResult {
 pub const STATE_FILE: &str = "initial_state.txt";
 
 pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunResult> {
+    // A missing reference binary is found before any work is done.
     for e in &scene.engines {
-        if matches!(e, EngineKind::Lammps | EngineKind::Liggghts) {
-            bail!("engine \"{}\" is not available in this build yet: use \"ed\" or \"md\"", e.name());
+        if let Some(code) = ReferenceCode::from_engine(*e) {
+            reference::locate_binary(code, &reference_options(scene, code)?)?;
         }
     }
     prepare_folder(&opts.out, opts.force)?;
@@ -218,6 +223,7 @@ fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyh
         .collect::<anyhow::Result<_>>()?;
 
     let sweep = scene.is_sweep();
+    let mut references = Vec::new();
     let mut failure: Option<String> = None;
     let mut cases_summary = Vec::new();
     let mut sweep_rows = Table::new(&["case", "folder", "status"]);
@@ -233,12 +239,25 @@ fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyh
             .map(|k| {
                 let dir = replica_dir(&case_dir, m, k);
                 std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-                let r = run_engines::<D>(&case.scene, &starts[k].state, &grid, &dir, opts.progress && m == 1);
+                let r = run_engines::<D>(
+                    &case.scene,
+                    &starts[k].state,
+                    &grid,
+                    &dir,
+                    opts.progress && m == 1,
+                    opts.break_tc_rule,
+                );
                 pb.inc(1);
                 r
             })
             .collect::<anyhow::Result<_>>()?;
         pb.finish_and_clear();
+        for (k, o) in outcomes.iter().enumerate().flat_map(|(k, r)| r.iter().map(move |o| (k, o))) {
+            if !o.summary["provenance"].is_null() {
+                references.push(json!({ "engine": o.kind.name(), "case": case.label, "replica": k,
+                    "provenance": o.summary["provenance"] }));
+            }
+        }
         let mut engines_summary = serde_json::Map::new();
         for (e, kind) in case.scene.engines.iter().enumerate() {
             let per: Vec<&EngineOutcome> = outcomes.iter().map(|r| &r[e]).collect();
@@ -312,6 +331,7 @@ fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyh
         },
         "machine": machine(),
         "threads": rayon::current_num_threads(),
+        "references": references,
         "wall_s": { "initial_states": init_wall, "total": started.elapsed().as_secs_f64() },
     });
     write_json(&out.join("provenance.json"), &provenance)?;
@@ -340,14 +360,18 @@ fn run_engines<const D: usize>(
     grid: &Grid,
     dir: &Path,
     progress: bool,
+    break_tc_rule: bool,
 ) -> anyhow::Result<Vec<EngineOutcome>> {
     let mut out = Vec::new();
     for kind in &scene.engines {
         let t = Instant::now();
         let (mut summary, table, error) = match kind {
-            EngineKind::Ed => run_ed::<D>(scene, state, grid, dir, progress)?,
+            EngineKind::Ed => run_ed::<D>(scene, state, grid, dir, progress, break_tc_rule)?,
             EngineKind::Md => crate::md::run_md::<D>(scene, state, grid, dir, progress)?,
-            EngineKind::Lammps | EngineKind::Liggghts => unreachable!("refused before the run"),
+            EngineKind::Lammps | EngineKind::Liggghts => {
+                let code = ReferenceCode::from_engine(*kind).expect("a reference engine");
+                run_reference::<D>(code, scene, state, dir)?
+            }
         };
         summary["wall_s"] = json!(t.elapsed().as_secs_f64());
         summary["status"] = json!(if error.is_some() { "failed" } else { "ok" });
@@ -358,6 +382,59 @@ fn run_engines<const D: usize>(
     }
     debug_assert!(out.iter().zip(&scene.engines).all(|(o, k)| o.kind == *k));
     Ok(out)
+}
+
+/// `hardsoft export`: the deck and data file of the scene's initial state.
+pub fn export(code: &str, scene: &Scene, out: &Path, state: Option<&Path>, progress: bool) -> anyhow::Result<String> {
+    let code = match code {
+        "lammps" => ReferenceCode::Lammps,
+        "liggghts" => ReferenceCode::Liggghts,
+        other => bail!("`{other}`: export to `lammps` or `liggghts`"),
+    };
+    if scene.is_sweep() || scene.replicas > 1 {
+        bail!("export writes one deck: give a scene without sweeps and with replicas = 1");
+    }
+    if scene.md_contact_time().is_none() {
+        bail!("the deck takes its contact law from [md]: give [md] contact_time or tau_c0");
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let options = reference_options(scene, code)?;
+    let deck = match scene.dim {
+        2 => reference::export::<2>(code, scene, &obtain_state::<2>(scene, state, progress)?.0, out, &options)?,
+        _ => reference::export::<3>(code, scene, &obtain_state::<3>(scene, state, progress)?.0, out, &options)?,
+    };
+    Ok(format!(
+        "wrote {} and {}; run it with: cd {} && {}",
+        deck.input.display(),
+        deck.data.display(),
+        out.display(),
+        reference::shell_line(&deck.command)
+    ))
+}
+
+/// The `[lammps]` / `[liggghts]` keys as the adapter's options.
+pub fn reference_options(scene: &Scene, code: ReferenceCode) -> anyhow::Result<ReferenceOptions> {
+    Ok(match code {
+        ReferenceCode::Lammps => ReferenceOptions {
+            binary: scene.lammps.binary.clone(),
+            mpi_ranks: scene.lammps.mpi_ranks,
+            pair_style: scene.lammps.pair_style.parse::<PairStyle>()?,
+        },
+        ReferenceCode::Liggghts => ReferenceOptions {
+            binary: scene.liggghts.binary.clone(),
+            mpi_ranks: scene.liggghts.mpi_ranks,
+            pair_style: PairStyle::default(),
+        },
+    })
+}
+
+fn run_reference<const D: usize>(code: ReferenceCode, scene: &Scene, state: &State<D>, dir: &Path) -> EngineRun {
+    let run = reference::run::<D>(code, scene, state, dir, &reference_options(scene, code)?)?;
+    run.table.write(&dir.join(code.csv_file()))?;
+    let mut summary = run.summary();
+    summary["final"] = final_values(&run.table);
+    summary["provenance"] = run.provenance();
+    Ok((summary, run.table, None))
 }
 
 /// The mean over replicas, row by row on their common grid (rows beyond
@@ -459,8 +536,16 @@ pub fn final_values(table: &Table) -> Value {
 /// An engine's summary, its series, and the error that stopped it, if any.
 pub type EngineRun = anyhow::Result<(Value, Table, Option<EngineError>)>;
 
-fn run_ed<const D: usize>(scene: &Scene, state: &State<D>, grid: &Grid, out: &Path, progress: bool) -> EngineRun {
-    let config = EdConfig { restitution: scene.restitution, contact_time: scene.ed_contact_time() };
+fn run_ed<const D: usize>(
+    scene: &Scene,
+    state: &State<D>,
+    grid: &Grid,
+    out: &Path,
+    progress: bool,
+    break_tc_rule: bool,
+) -> EngineRun {
+    let contact_time = if break_tc_rule { 0.0 } else { scene.ed_contact_time() };
+    let config = EdConfig { restitution: scene.restitution, contact_time };
     let mut ed = EdEngine::new(state, config)?;
     let pb = progress_bar(progress, scene.output.samples as u64, "ed");
     let t0 = Instant::now();

@@ -140,9 +140,55 @@ pub struct Scene {
     #[serde(default)]
     pub md: MdSection,
     #[serde(default)]
+    pub lammps: LammpsSection,
+    #[serde(default)]
+    pub liggghts: LiggghtsSection,
+    #[serde(default)]
     pub observe: Observe,
     #[serde(default)]
     pub output: Output,
+}
+
+fn one_rank() -> usize {
+    1
+}
+
+/// The LAMMPS reference engine (same `[md]` contact law and step).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LammpsSection {
+    /// `gran/hooke` (default) or `granular` (hooke, damping mass_velocity).
+    #[serde(default = "default_pair_style")]
+    pub pair_style: String,
+    /// Path of the `lmp` binary (default: `lmp` on PATH).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub binary: Option<std::path::PathBuf>,
+    /// MPI ranks (`mpirun -np P`); 1 runs the binary directly.
+    #[serde(default = "one_rank")]
+    pub mpi_ranks: usize,
+}
+fn default_pair_style() -> String {
+    "gran/hooke".into()
+}
+impl Default for LammpsSection {
+    fn default() -> Self {
+        Self { pair_style: default_pair_style(), binary: None, mpi_ranks: 1 }
+    }
+}
+
+/// The LIGGGHTS reference engine.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LiggghtsSection {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub binary: Option<std::path::PathBuf>,
+    #[serde(default = "one_rank")]
+    pub mpi_ranks: usize,
+}
+impl Default for LiggghtsSection {
+    fn default() -> Self {
+        Self { binary: None, mpi_ranks: 1 }
+    }
 }
 
 /// Observables beyond the basic series, computed only when asked for.
@@ -406,6 +452,7 @@ impl Scene {
         self.validate_stop()?;
         self.validate_ed()?;
         self.validate_md()?;
+        self.validate_references()?;
         if self.output.samples < 2 || self.output.samples > 1_000_000 {
             return Err(invalid(
                 "output.samples",
@@ -591,6 +638,34 @@ impl Scene {
                     "restitution",
                     0.0,
                     "cannot be used with soft spheres: r = 0 is overdamped, no finite contact time exists (k and γ grow with ln² r); use r > 0",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_references(&self) -> Result<(), SceneError> {
+        if !["gran/hooke", "granular"].contains(&self.lammps.pair_style.as_str()) {
+            return Err(invalid(
+                "lammps.pair_style",
+                format!("{:?}", self.lammps.pair_style),
+                "must be \"gran/hooke\" or \"granular\"",
+            ));
+        }
+        for (field, ranks) in
+            [("lammps.mpi_ranks", self.lammps.mpi_ranks), ("liggghts.mpi_ranks", self.liggghts.mpi_ranks)]
+        {
+            if ranks == 0 || ranks > 4096 {
+                return Err(invalid(field, ranks, "must lie in [1, 4096]"));
+            }
+        }
+        let references = self.engines.iter().any(|e| matches!(e, EngineKind::Lammps | EngineKind::Liggghts));
+        if references {
+            if let Some(c) = self.stop.collisions {
+                return Err(invalid(
+                    "stop.collisions",
+                    c,
+                    "cannot be used with the \"lammps\" or \"liggghts\" engines (they do not count collisions): stop by `tau` or `time`",
                 ));
             }
         }

@@ -34,6 +34,9 @@ fn table() -> Vec<(&'static str, String, Vec<&'static str>)> {
         ("md without contact time", format!("{BASE}engines = [\"ed\", \"md\"]\n{stop}"), vec!["`md = {}`", "contact_time", "tau_c0"]),
         ("md with r = 0", format!("dim = 3\nparticles = 1000\nvolume_fraction = 0.25\nrestitution = 0.0\nengines = [\"md\"]\n{stop}[md]\ntau_c0 = 0.01\n"), vec!["`restitution = 0`", "overdamped"]),
         ("md box too small", format!("dim = 3\nparticles = 3\nvolume_fraction = 0.25\nrestitution = 0.9\nengines = [\"md\"]\n{stop}[md]\ntau_c0 = 0.01\n"), vec!["`particles = 3`", "wider than two diameters"]),
+        ("unknown lammps pair style", format!("{BASE}{stop}[lammps]\npair_style = \"lj/cut\"\n"), vec!["`lammps.pair_style = \"lj/cut\"`", "gran/hooke"]),
+        ("zero mpi ranks", format!("{BASE}{stop}[liggghts]\nmpi_ranks = 0\n"), vec!["`liggghts.mpi_ranks = 0`", "[1, 4096]"]),
+        ("references with a collision stop", format!("{BASE}engines = [\"lammps\"]\n[stop]\ncollisions = 10\n[md]\ntau_c0 = 0.01\n"), vec!["`stop.collisions = 10`", "do not count collisions"]),
         ("negative temperature", format!("{BASE}temperature = -1.0\n{stop}"), vec!["`temperature = -1`", "positive"]),
     ]
 }
