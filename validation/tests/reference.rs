@@ -242,7 +242,17 @@ fn schedule_is_the_md_engines_step_boundaries() {
 
 #[test]
 fn collision_stops_are_refused() {
-    let scene = scene_3d_with("collisions = 2.0", "");
+    // The scene refuses a collision stop with a reference engine up front...
+    let text = |engines: &str| {
+        format!(
+            "dim = 3\nparticles = 343\nvolume_fraction = 0.25\nrestitution = 0.9\nengines = [{engines}]\n\
+             [stop]\ncollisions = 2.0\n[md]\ntau_c0 = 0.05\n"
+        )
+    };
+    let e = Scene::from_toml(&text("\"md\", \"lammps\"")).unwrap_err().to_string();
+    assert!(e.contains("stop.collisions") && e.contains("do not count collisions"), "{e}");
+    // ...and the adapter itself refuses one handed to it from an MD-only scene.
+    let scene = Scene::from_toml(&text("\"md\"")).unwrap();
     let s = state::<3>(&scene);
     for code in [ReferenceCode::Lammps, ReferenceCode::Liggghts] {
         let e = export(code, &scene, &s, &scratch("deck-collisions"), &ReferenceOptions::default()).unwrap_err();
