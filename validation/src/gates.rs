@@ -130,6 +130,17 @@ fn replica_series(dir: &Path, engine: &str, replicas: usize) -> anyhow::Result<V
 // ---------------------------------------------------------------- scenes
 
 const REPLICAS: usize = 4;
+
+/// Measured accuracy of the Enskog collision rate with `g_D` at ν = 0.25
+/// (elastic ED, N = 4000, 200 collisions per particle): +0.06 % in 2D
+/// (Henderson), +0.45 % in 3D (Carnahan–Starling), rounded up.
+fn enskog_rate_error(dim: usize) -> f64 {
+    if dim == 2 {
+        0.001
+    } else {
+        0.005
+    }
+}
 /// One N = 512 run scatters by about 3 % in E: 8 replicas for the MD gates.
 const ED_MD_REPLICAS: usize = 8;
 
@@ -141,11 +152,13 @@ fn enskog_scene(dim: usize) -> String {
 }
 
 fn haff_scene(dim: usize, large: bool) -> String {
-    // 2D: N = 400 keeps L = 70 a well below L_c ≈ 150 a at r = 0.99.
+    // 2D: N = 200 keeps L = 50 a at a third of L_c ≈ 150 a (r = 0.99); at
+    // N = 400 (L = 70 a) this box already cools slower than Haff, +0.9 % ±
+    // 0.3 % at τ = 10 over 16 replicas (measured), a finite-box effect.
     let (n, replicas) = match (dim, large) {
         (3, false) => (4000, REPLICAS),
         (3, true) => (16000, REPLICAS),
-        _ => (400, 8),
+        _ => (200, 32),
     };
     format!(
         "dim = {dim}\nparticles = {n}\nvolume_fraction = 0.25\nrestitution = 0.99\nreplicas = {replicas}\n\
@@ -228,16 +241,17 @@ pub fn validate(
             })
             .collect::<anyhow::Result<_>>()?;
         let (m, se) = mean_se(&rel);
-        let tol = 0.005 + 3.0 * se;
+        let tol = enskog_rate_error(dim) + 3.0 * se;
         results.push(GateResult {
             id: format!("ed-enskog-{dim}d"),
             metric: "|f_c t_E − 1|, elastic, ν = 0.25".into(),
             value: m.abs(),
             tolerance: tol,
             reason: format!(
-                "3 standard errors over {REPLICAS} replicas ({:.1e}) + 0.5 % for g_D: measured +0.06 % (2D, Henderson) \
+                "3 standard errors over {REPLICAS} replicas ({:.1e}) + {} for g_D: measured +0.06 % (2D, Henderson) \
                  and +0.45 % (3D, Carnahan–Starling) at ν = 0.25, N = 4000",
-                3.0 * se
+                3.0 * se,
+                enskog_rate_error(dim)
             ),
             passed: m.abs() <= tol,
             wall_s: t0.elapsed().as_secs_f64(),
@@ -256,13 +270,13 @@ pub fn validate(
         let s = Series::read(&dir.join("ed.csv"))?;
         let (taus, e, se) = (s.col("tau")?, s.col("E")?, s.col("E_se")?);
         let r = r_theory(0.99);
-        // Bound per τ: 3 SE + the g_D rate uncertainty (0.5 %) carried into E,
+        // Bound per τ: 3 SE + the measured g_D rate error carried into E,
         // |d ln E / d ln rate| = 2τ/(1+τ). Reported: the τ closest to its bound.
         let (mut worst, mut worst_tol, mut worst_tau) = (0.0f64, 1.0f64, 0.0);
         for k in 1..taus.len() {
             let tau_th = taus[k] * theory::dissipation(r) / theory::dissipation(0.99);
             let dev = (e[k] / theory::haff_energy_sonine(tau_th, r, dim) - 1.0).abs();
-            let tol = 3.0 * se[k] / e[k] + 0.005 * 2.0 * taus[k] / (1.0 + taus[k]);
+            let tol = 3.0 * se[k] / e[k] + enskog_rate_error(dim) * 2.0 * taus[k] / (1.0 + taus[k]);
             if dev / tol >= worst / worst_tol {
                 (worst, worst_tol, worst_tau) = (dev, tol, taus[k]);
             }
@@ -273,8 +287,9 @@ pub fn validate(
             value: worst,
             tolerance: worst_tol,
             reason: format!(
-                "per τ: 3 standard errors of the replica mean + 0.5 % uncertainty of the Enskog rate (g_D) times \
-                 2τ/(1+τ); shown at the τ closest to its bound, τ = {worst_tau:.3}"
+                "per τ: 3 standard errors of the replica mean + the measured error of the Enskog rate ({}) times \
+                 2τ/(1+τ); shown at the τ closest to its bound, τ = {worst_tau:.3}",
+                enskog_rate_error(dim)
             ),
             passed: worst <= worst_tol,
             wall_s: t0.elapsed().as_secs_f64(),
