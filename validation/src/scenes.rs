@@ -10,6 +10,7 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("hcs-2d", include_str!("../../reference/scenes/hcs-2d.toml")),
     ("elastic-3d", include_str!("../../reference/scenes/elastic-3d.toml")),
     ("tc-3d", include_str!("../../reference/scenes/tc-3d.toml")),
+    ("ed-md-3d", include_str!("../../reference/scenes/ed-md-3d.toml")),
 ];
 
 /// A scene from a file path or a built-in name, with the name to use for it.

@@ -521,3 +521,117 @@ fn divergence_growth_3d() {
         println!("coll/particle {:7.3}  |K_lammps/K_md - 1| = {:.3e}", m.2, (ke[k] / m.1 - 1.0).abs());
     }
 }
+
+/// A binary head-on collision through each external code gives the target
+/// restitution: `K_after / K_before = r²` in the centre-of-mass frame. This
+/// catches a wrong damping option (LAMMPS `granular`'s default
+/// `viscoelastic` damping gives r ≈ 0.999 for a target of 0.9).
+#[test]
+fn binary_collision_through_each_code_gives_the_target_restitution() {
+    use hardsoft_core::Vector;
+    let nu = 2.0 * std::f64::consts::PI / 6.0 / 64.0; // L = 4σ
+    for r in [0.9, 0.5] {
+        let scene = Scene::from_toml(&format!(
+            "dim = 3\nparticles = 2\nvolume_fraction = {nu:?}\nrestitution = {r}\nengines = [\"md\"]\n\
+             [stop]\ntime = 1.0\n[md]\ncontact_time = 0.05\nsteps_per_contact = 200\n[output]\nsamples = 2\n\
+             spacing = \"linear\"\n"
+        ))
+        .unwrap();
+        let pbox = scene.pbox();
+        let mid = 0.5 * pbox.length;
+        // Gap 0.5σ closing at speed 1: contact from t = 0.5 to 0.55, long
+        // before the pair could meet again through the boundary (t ≈ 2).
+        let state = State::<3> {
+            pbox,
+            diameter: 1.0,
+            mass: 1.0,
+            time: 0.0,
+            positions: vec![Vector::<3>::new(mid - 0.75, mid, mid), Vector::<3>::new(mid + 0.75, mid, mid)],
+            velocities: vec![Vector::<3>::new(0.5, 0.0, 0.0), Vector::<3>::new(-0.5, 0.0, 0.0)],
+            meta: vec![],
+        };
+        for case in cases().into_iter().filter(|c| c.options.mpi_ranks == 1) {
+            if !available(case.code) {
+                continue;
+            }
+            let out =
+                run(case.code, &scene, &state, &scratch(&format!("binary-{r}-{}", case.code.name())), &case.options)
+                    .unwrap();
+            let k = column(&out, "kinetic_energy");
+            let measured = (k[k.len() - 1] / k[0]).sqrt();
+            println!("{} r = {r}: effective restitution {measured:.6}", case.label);
+            // At 200 steps per contact this first-order scheme lands within
+            // about 1e-3 of the target (physics.md: 0.8996–0.9036 at t_c/50,
+            // four times coarser); a wrong damping law misses by ≳ 0.1.
+            assert!((measured - r).abs() < 5e-3, "{}: r = {r} gives {measured}", case.label);
+        }
+    }
+}
+
+/// The issue's size: 3D, N = 2197, ν = 0.25, r = 0.9, t_c = 0.05 t_E(0),
+/// to t = 0.5 (about 3.5 collisions per particle), and 2D, N = 2197, to
+/// t = 2. The acceptance bound is 1e-6; the round-off argument above gives
+/// far less (measured: see `--nocapture`), so the gate is the issue's.
+#[test]
+fn trajectories_at_2197_particles_agree_to_1e_6() {
+    let text = |dim: usize, time: f64| {
+        format!(
+            "dim = {dim}\nparticles = 2197\nvolume_fraction = 0.25\nrestitution = 0.9\nseed = 3\n\
+             engines = [\"md\", \"lammps\", \"liggghts\"]\n[init]\nthermalize_collisions = 20\n\
+             [stop]\ntime = {time}\n[md]\ntau_c0 = 0.05\n[output]\nsamples = 6\nspacing = \"linear\"\n"
+        )
+    };
+    compare::<3>(&Scene::from_toml(&text(3, 0.5)).unwrap(), "3D N=2197", f64::INFINITY, 1e-6);
+    compare::<2>(&Scene::from_toml(&text(2, 2.0)).unwrap(), "2D N=2197", f64::INFINITY, 1e-6);
+}
+
+/// Long run, statistical agreement (issue 5): 3D, N = 2197, ν = 0.25,
+/// r = 0.99, τ_c(0) = 0.3, to τ = 3, 4 replicas, our MD and LAMMPS
+/// `gran/hooke` from the same initial states, through `hardsoft run`. By
+/// τ = 3 (≈ 400 collisions per particle) the chaotic trajectories have long
+/// decorrelated, so this is a test of the ensembles: at every sampled time
+/// the paired difference of E over replicas is tested against zero
+/// (Student t, 3 degrees of freedom), Bonferroni-corrected over the sampled
+/// times, at the 1 % family-wise level.
+#[test]
+fn long_run_md_and_lammps_agree_statistically() {
+    use hardsoft_validation::gates::Series;
+    use statrs::distribution::{ContinuousCDF, StudentsT};
+    if !available(ReferenceCode::Lammps) {
+        return;
+    }
+    let scene = Scene::from_toml(
+        "dim = 3\nparticles = 2197\nvolume_fraction = 0.25\nrestitution = 0.99\nreplicas = 4\n\
+         engines = [\"md\", \"lammps\"]\n[stop]\ntau = 3.0\n[md]\ntau_c0 = 0.3\n[output]\nsamples = 13\n",
+    )
+    .unwrap();
+    let dir = scratch("long-run");
+    let opts = hardsoft_validation::run::RunOptions {
+        out: dir.clone(),
+        state: None,
+        force: true,
+        progress: false,
+        break_tc_rule: false,
+    };
+    hardsoft_validation::run::run("long-run", &scene, &opts).unwrap();
+    let read = |k: usize, f: &str| Series::read(&dir.join(format!("replicas/{k}/{f}"))).unwrap();
+    let (md, lmp): (Vec<Series>, Vec<Series>) = (0..4).map(|k| (read(k, "md.csv"), read(k, "lammps.csv"))).unzip();
+    let rows = md[0].col("E").unwrap().len();
+    let t3 = StudentsT::new(0.0, 1.0, 3.0).unwrap();
+    let mut worst_p: f64 = 1.0;
+    for row in 1..rows {
+        let d: Vec<f64> = (0..4).map(|k| md[k].col("E").unwrap()[row] - lmp[k].col("E").unwrap()[row]).collect();
+        let mean = d.iter().sum::<f64>() / 4.0;
+        let se = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 3.0 / 4.0).sqrt();
+        let p = if se > 0.0 { 2.0 * (1.0 - t3.cdf((mean / se).abs())) } else { 1.0 };
+        let e = md[0].col("E").unwrap()[row];
+        println!(
+            "tau = {:.3}: E_md − E_lammps = {mean:+.3e} ± {se:.1e} (E ≈ {e:.4}), p = {p:.3}",
+            md[0].col("tau").unwrap()[row]
+        );
+        worst_p = worst_p.min(p);
+    }
+    let family = (worst_p * (rows - 1) as f64).min(1.0);
+    println!("Bonferroni-corrected smallest p over {} times: {family:.3}", rows - 1);
+    assert!(family > 0.01, "MD and LAMMPS ensembles differ: corrected p = {family}");
+}

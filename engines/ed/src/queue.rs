@@ -1,6 +1,8 @@
 //! A tournament tree over particles: each leaf holds one particle's next
-//! event time, each inner node the index of the earlier of its two children.
-//! Update and minimum are O(log N) and O(1), with no allocation per event.
+//! event time, each inner node the (time, particle) of the earlier of its
+//! two children. Update and minimum are O(log N) and O(1), with no
+//! allocation per event; an update stops as soon as a match result is
+//! unchanged.
 
 pub struct Tournament {
     leaves: usize,
