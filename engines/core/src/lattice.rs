@@ -172,6 +172,26 @@ fn fcc_candidates(n: usize, l: f64) -> Vec<Lattice> {
     out
 }
 
+/// `n` particles (σ = m = T0 = 1) on the lattice that [`choose`] picks at
+/// volume fraction `nu`, with Maxwellian velocities and no thermalization:
+/// the start of engine tests and benchmarks that need no ED run. Panics
+/// when no lattice fits (use the ED initial-state generator there).
+pub fn lattice_start<const D: usize>(n: usize, nu: f64, seed: u64) -> crate::State<D> {
+    let pbox = PeriodicBox::for_volume_fraction(D, n, 1.0, nu);
+    let lat = choose(D, n, 1.0, &pbox).unwrap_or_else(|e| {
+        panic!("no lattice holds {n} particles at volume fraction {nu} (densest {})", e.densest_volume_fraction)
+    });
+    crate::State {
+        pbox,
+        diameter: 1.0,
+        mass: 1.0,
+        time: 0.0,
+        positions: lat.positions(&pbox, n),
+        velocities: maxwellian_velocities(n, 1.0, 1.0, seed),
+        meta: vec![],
+    }
+}
+
 /// Gaussian velocities with zero total momentum, scaled so that
 /// `T = m Σ v² / (D N)` equals `temperature` (to round-off).
 pub fn maxwellian_velocities<const D: usize>(n: usize, temperature: f64, mass: f64, seed: u64) -> Vec<Vector<D>> {

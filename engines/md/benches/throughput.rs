@@ -2,7 +2,7 @@
 //! quotes for LAMMPS (`gran/hooke`: 4.4e7 at N = 2197, 3D, ν = 0.25,
 //! dt = t_c/50): `cargo bench -p hardsoft-md [-- N tau_c0 steps]`.
 
-use hardsoft_core::{lattice, theory, Engine, PeriodicBox, State, Target};
+use hardsoft_core::{lattice, theory, Engine, Target};
 use hardsoft_md::{MdConfig, MdEngine};
 use std::time::Instant;
 
@@ -13,17 +13,7 @@ fn main() {
     let steps: u64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(20_000);
     let skin: Option<f64> = args.get(3).and_then(|a| a.parse().ok());
     let nu = 0.25;
-    let pbox = PeriodicBox::for_volume_fraction(3, n, 1.0, nu);
-    let lat = lattice::choose(3, n, 1.0, &pbox).expect("lattice");
-    let state = State::<3> {
-        pbox,
-        diameter: 1.0,
-        mass: 1.0,
-        time: 0.0,
-        positions: lat.positions(&pbox, n),
-        velocities: lattice::maxwellian_velocities(n, 1.0, 1.0, 1),
-        meta: vec![],
-    };
+    let state = lattice::lattice_start::<3>(n, nu, 1);
     let tc = tau_c0 * theory::enskog_time(3, nu, 1.0, 1.0, 1.0);
     let config = MdConfig { contact_time: tc, restitution: 1.0, dt: tc / 50.0, clamp: false, max_overlap: 0.5 };
     let mut md = match skin {

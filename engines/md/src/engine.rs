@@ -841,17 +841,7 @@ mod tests {
         // What a parallel search would do: blocks into separate buffers,
         // concatenated in order, tallies combined in order.
         let n = 400;
-        let pbox = PeriodicBox::for_volume_fraction(3, n, 1.0, 0.35);
-        let lat = lattice::choose(3, n, 1.0, &pbox).unwrap();
-        let state = State::<3> {
-            pbox,
-            diameter: 1.0,
-            mass: 1.0,
-            time: 0.0,
-            positions: lat.positions(&pbox, n),
-            velocities: lattice::maxwellian_velocities(n, 1.0, 1.0, 4),
-            meta: vec![],
-        };
+        let state = lattice::lattice_start::<3>(n, 0.35, 4);
         let cfg = MdConfig { contact_time: 0.1, restitution: 0.7, dt: 0.002, clamp: false, max_overlap: 0.5 };
         let mut md = MdEngine::new(&state, cfg).unwrap();
         md.advance(Target::Time(2.0)).unwrap();

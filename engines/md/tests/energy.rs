@@ -15,24 +15,14 @@
 //! and the full 100 at the default 50 only (about 2 + 16 + 6 s in release
 //! mode on the 2-core test machine).
 
-use hardsoft_core::{lattice, theory, Engine, PeriodicBox, State};
+use hardsoft_core::{theory, Engine, State};
 use hardsoft_md::{MdConfig, MdEngine};
 
 const N: usize = 2197;
 const NU: f64 = 0.25;
 
 fn start() -> State<3> {
-    let pbox = PeriodicBox::for_volume_fraction(3, N, 1.0, NU);
-    let lat = lattice::choose(3, N, 1.0, &pbox).unwrap();
-    State {
-        pbox,
-        diameter: 1.0,
-        mass: 1.0,
-        time: 0.0,
-        positions: lat.positions(&pbox, N),
-        velocities: lattice::maxwellian_velocities(N, 1.0, 1.0, 7),
-        meta: vec![],
-    }
+    hardsoft_core::lattice::lattice_start(N, NU, 7)
 }
 
 struct Drift {

@@ -1,23 +1,10 @@
 //! Many-particle runs: momentum, determinism, contact bookkeeping against
 //! brute force, and the cooling of a gas with long contacts (Fig. 2, right).
 
-use hardsoft_core::{lattice, theory, Engine, PeriodicBox, State, Target, Vector};
+use hardsoft_core::lattice::lattice_start;
+use hardsoft_core::{theory, Engine, PeriodicBox, Target, Vector};
 use hardsoft_md::{MdConfig, MdEngine};
 use std::collections::HashSet;
-
-fn lattice_start<const D: usize>(n: usize, nu: f64, seed: u64) -> State<D> {
-    let pbox = PeriodicBox::for_volume_fraction(D, n, 1.0, nu);
-    let lat = lattice::choose(D, n, 1.0, &pbox).unwrap();
-    State {
-        pbox,
-        diameter: 1.0,
-        mass: 1.0,
-        time: 0.0,
-        positions: lat.positions(&pbox, n),
-        velocities: lattice::maxwellian_velocities(n, 1.0, 1.0, seed),
-        meta: vec![],
-    }
-}
 
 fn config<const D: usize>(nu: f64, r: f64, tau_c0: f64, spc: f64) -> MdConfig {
     let tc = tau_c0 * theory::enskog_time(D, nu, 1.0, 1.0, 1.0);
