@@ -3,7 +3,7 @@
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use hardsoft_validation::{gates, run, scenes};
+use hardsoft_validation::{bench, gates, run, scenes};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -20,6 +20,54 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+}
+
+#[derive(Subcommand)]
+enum ReferenceAction {
+    /// Run the code on the scene (its engines reduced to the code) and write
+    /// the recording into DATA/<scene>/<code>/: series, deck, command,
+    /// version and scene.
+    Record {
+        /// Scene file (TOML) or built-in scene name.
+        scene: String,
+        /// `lammps`, `liggghts` or `all`.
+        #[arg(long, default_value = "all")]
+        code: String,
+        /// Folder of the recordings.
+        #[arg(long, default_value = hardsoft_validation::recorded::DATA_DIR)]
+        data: PathBuf,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Run the code afresh and print how far it is from the recording
+    /// (largest relative difference of E), with both versions.
+    Compare {
+        /// Built-in scene name (or the scene folder name in DATA).
+        scene: String,
+        /// `lammps`, `liggghts` or `all`.
+        #[arg(long, default_value = "all")]
+        code: String,
+        /// Folder of the recordings [default: the ones embedded in this binary].
+        #[arg(long)]
+        data: Option<PathBuf>,
+        /// Folder for the fresh runs [default: runs/reference-compare-<scene>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+fn codes(code: &str) -> anyhow::Result<Vec<hardsoft_validation::reference::ReferenceCode>> {
+    use hardsoft_validation::reference::ReferenceCode::{Lammps, Liggghts};
+    Ok(match code {
+        "lammps" => vec![Lammps],
+        "liggghts" => vec![Liggghts],
+        "all" => vec![Lammps, Liggghts],
+        other => anyhow::bail!("--code = `{other}`: use `lammps`, `liggghts` or `all`"),
+    })
 }
 
 #[derive(Subcommand)]
@@ -42,6 +90,15 @@ enum Command {
         /// No progress bars.
         #[arg(long)]
         quiet: bool,
+        /// Run LAMMPS/LIGGGHTS even where a recording of the same work is in
+        /// reference/data/.
+        #[arg(long)]
+        rerun_references: bool,
+    },
+    /// Recorded LAMMPS/LIGGGHTS runs of built-in scenes (reference/data/).
+    Reference {
+        #[command(subcommand)]
+        action: ReferenceAction,
     },
     /// List the built-in scenes, one line each.
     Scenes,
@@ -77,6 +134,61 @@ enum Command {
         #[arg(long)]
         junit: Option<PathBuf>,
     },
+    /// Time one engine on a freshly prepared gas (state preparation and
+    /// engine set-up outside the timed part): ED in binary collisions per
+    /// CPU second, MD in atom-steps per second; `--vs lammps` runs LAMMPS
+    /// on the same state and step and prints the ratio.
+    Bench {
+        /// `ed` or `md`.
+        engine: String,
+        /// Dimension, 2 or 3.
+        #[arg(long, default_value_t = 3)]
+        dim: usize,
+        /// Number of particles.
+        #[arg(long, default_value_t = 8788)]
+        n: usize,
+        /// Volume (area) fraction ν.
+        #[arg(long, default_value_t = 0.25)]
+        nu: f64,
+        /// Normal restitution r (1 = elastic).
+        #[arg(long, default_value_t = 1.0)]
+        restitution: f64,
+        /// Contact time over t_E(0): TC contact time for ED [default 0],
+        /// soft contact duration for MD [default 0.01].
+        #[arg(long)]
+        tau_c0: Option<f64>,
+        /// ED: binary collisions to time [default: 100 per particle].
+        #[arg(long)]
+        collisions: Option<u64>,
+        /// ED: run to this scaled time τ instead, timing each tenth of it.
+        #[arg(long)]
+        tau: Option<f64>,
+        /// MD: steps to time [default: 2000].
+        #[arg(long)]
+        steps: Option<u64>,
+        /// MD: steps per contact, t_c/dt.
+        #[arg(long, default_value_t = 50.0)]
+        steps_per_contact: f64,
+        /// Threads for the engine.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Seed of the initial state.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Timed repeats, each from the same state; medians are reported.
+        #[arg(long, default_value_t = 1)]
+        repeats: usize,
+        /// MD: also run `lammps` (gran/hooke, one process) or `liggghts` on
+        /// the same state and step, alternating with ours.
+        #[arg(long)]
+        vs: Option<String>,
+        /// Keep the reference deck and log in this folder.
+        #[arg(long)]
+        work: Option<PathBuf>,
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Write only the shared initial state of a scene (lattice, velocities,
     /// elastic thermalization).
     Init {
@@ -105,12 +217,46 @@ fn main() -> ExitCode {
 /// `Ok(false)`: ran, but a gate failed.
 fn real_main() -> anyhow::Result<bool> {
     match Cli::parse().command {
-        Command::Run { scene, out, state, force, quiet } => {
+        Command::Run { scene, out, state, force, quiet, rerun_references } => {
             let (name, scene) = scenes::load(&scene)?;
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&name));
-            let opts = run::RunOptions { out, state, force, progress: !quiet, break_tc_rule: false };
+            let opts =
+                run::RunOptions { state, force, progress: !quiet, rerun_references, ..run::RunOptions::new(out) };
             let result = run::run(&name, &scene, &opts)?;
             println!("{}", run::describe(&result));
+            Ok(true)
+        }
+        Command::Reference { action: ReferenceAction::Record { scene, code, data, quiet } } => {
+            let (name, s) = scenes::load(&scene)?;
+            for c in codes(&code)? {
+                let dir = hardsoft_validation::recorded::record(&name, &s, c, &data, !quiet)?;
+                println!("recorded {} for {name} in {}", c.display_name(), dir.display());
+            }
+            Ok(true)
+        }
+        Command::Reference { action: ReferenceAction::Compare { scene, code, data, out, quiet } } => {
+            use hardsoft_validation::recorded::{compare, Recording};
+            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("reference-compare-{scene}")));
+            for c in codes(&code)? {
+                let rec = match &data {
+                    Some(d) => Recording::from_dir(d, &scene, c)?,
+                    None => Recording::embedded(&scene, c).with_context(|| {
+                        format!("no recording of {} for scene `{scene}` in this binary", c.display_name())
+                    })?,
+                };
+                let cmp = compare(&rec, &out.join(c.name()), !quiet)?;
+                println!(
+                    "{} {scene}: recorded with {}, now {}; largest |E_now - E_recorded| / E_recorded = {:e} over {} runs",
+                    c.display_name(),
+                    cmp.recorded_version,
+                    cmp.fresh_version,
+                    cmp.max_rel_energy(),
+                    cmp.runs.len()
+                );
+                for r in &cmp.runs {
+                    println!("  {:<40} {:e} ({} rows)", r.file, r.max_rel_energy, r.rows);
+                }
+            }
             Ok(true)
         }
         Command::Scenes => {
@@ -133,6 +279,55 @@ fn real_main() -> anyhow::Result<bool> {
             let passed = gates::write_reports(&results, &out, junit.as_deref())?;
             print!("{}", gates::table(&results));
             Ok(passed)
+        }
+        Command::Bench {
+            engine,
+            dim,
+            n,
+            nu,
+            restitution,
+            tau_c0,
+            collisions,
+            tau,
+            steps,
+            steps_per_contact,
+            threads,
+            seed,
+            repeats,
+            vs,
+            work,
+            json,
+        } => {
+            let vs = match vs.as_deref() {
+                None => None,
+                Some("lammps") => Some(hardsoft_validation::reference::ReferenceCode::Lammps),
+                Some("liggghts") => Some(hardsoft_validation::reference::ReferenceCode::Liggghts),
+                Some(other) => anyhow::bail!("--vs = `{other}`: use `lammps` or `liggghts`"),
+            };
+            let o = bench::BenchOptions {
+                engine: engine.parse()?,
+                dim,
+                n,
+                nu,
+                restitution,
+                tau_c0,
+                collisions,
+                tau,
+                steps,
+                steps_per_contact,
+                threads,
+                seed,
+                repeats,
+                vs,
+                work,
+            };
+            let v = bench::bench(&o)?;
+            if json {
+                println!("{v}");
+            } else {
+                println!("{}", bench::describe(&v));
+            }
+            Ok(true)
         }
         Command::Init { scene, out, quiet } => {
             let (_, scene) = scenes::load(&scene)?;

@@ -105,7 +105,7 @@ fn bad_scene_file_names_the_field() {
 fn help_documents_every_subcommand_and_option() {
     let dir = tempfile::tempdir().unwrap();
     let top = String::from_utf8(hardsoft(dir.path(), &["--help"]).stdout).unwrap();
-    for sub in ["run", "scenes", "init"] {
+    for sub in ["run", "scenes", "init", "bench", "reference", "export", "validate"] {
         assert!(top.contains(sub), "{sub} missing from --help");
     }
     let run = String::from_utf8(hardsoft(dir.path(), &["run", "--help"]).stdout).unwrap();
@@ -188,4 +188,90 @@ fn sweep_with_replicas_writes_cases_index_and_intervals_whatever_the_threads() {
     // The longer contact time cools slower (TC model): E rises with τ_c0.
     let e: Vec<f64> = index.lines().skip(1).map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
     assert!(e[0] < e[1] && e[1] < e[2], "{e:?}");
+}
+
+fn bench_json(args: &[&str]) -> serde_json::Value {
+    let dir = tempfile::tempdir().unwrap();
+    let o = hardsoft(dir.path(), args);
+    assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{args:?}: not one JSON object ({e})"))
+}
+
+/// `hardsoft bench` prints the figures issue 9 names; the work it reports
+/// is the work asked for (so the rates are of that work).
+#[test]
+fn bench_reports_work_time_rates_and_memory() {
+    let ed = bench_json(&["bench", "ed", "--n", "500", "--collisions", "20000", "--repeats", "2", "--json"]);
+    assert_eq!(ed["collisions"], 20000);
+    for k in ["wall_s", "cpu_s", "collisions_per_cpu_s", "collisions_per_s", "peak_rss_bytes"] {
+        assert!(ed[k].as_f64().is_some_and(|x| x > 0.0), "{k}: {ed}");
+    }
+    // Elastic: the timed run conserves the energy (round-off only).
+    assert!((ed["final_kinetic_energy_ratio"].as_f64().unwrap() - 1.0).abs() < 1e-10, "{ed}");
+    let md = bench_json(&["bench", "md", "--n", "343", "--steps", "300", "--threads", "2", "--json"]);
+    assert_eq!(md["atom_steps"], 343 * 300);
+    for k in ["wall_s", "cpu_s", "atom_steps_per_s", "atom_steps_per_cpu_s", "peak_rss_bytes"] {
+        assert!(md[k].as_f64().is_some_and(|x| x > 0.0), "{k}: {md}");
+    }
+    assert_eq!(md["threads"], 2);
+    // A cooling run to τ = 1 timed by tenths.
+    let cool =
+        bench_json(&["bench", "ed", "--n", "500", "--restitution", "0.9", "--tau-c0", "0.01", "--tau", "1", "--json"]);
+    assert_eq!(cool["collisions_per_cpu_s_by_tenth"][0].as_array().unwrap().len(), 10);
+    assert!(cool["final_kinetic_energy_ratio"].as_f64().unwrap() < 0.9, "{cool}");
+}
+
+/// `bench md --vs lammps` on one state: both rates, their ratio, and the
+/// same final kinetic energy (same state, law and step; 300 steps is far
+/// inside the round-off parity horizon of the trajectory tests).
+#[test]
+fn bench_md_vs_lammps_prints_the_ratio() {
+    let available = Command::new("sh").args(["-c", "command -v lmp"]).output().is_ok_and(|o| o.status.success());
+    if !available {
+        assert_ne!(std::env::var("HARDSOFT_REQUIRE_REFERENCES").as_deref(), Ok("1"), "lmp is not installed");
+        eprintln!("SKIPPED bench --vs lammps: lmp not installed");
+        return;
+    }
+    let v = bench_json(&[
+        "bench",
+        "md",
+        "--n",
+        "343",
+        "--steps",
+        "300",
+        "--restitution",
+        "0.9",
+        "--vs",
+        "lammps",
+        "--json",
+    ]);
+    let ours = v["atom_steps_per_s"].as_f64().unwrap();
+    let theirs = v["vs"]["atom_steps_per_s"].as_f64().unwrap();
+    assert!(ours > 0.0 && theirs > 0.0);
+    assert!((v["ratio"].as_f64().unwrap() - ours / theirs).abs() <= 1e-12 * ours / theirs);
+    assert!(v["vs"]["version"].as_str().unwrap().starts_with("LAMMPS"));
+    assert!(v["vs"]["final_kinetic_energy_rel_diff"].as_f64().unwrap() < 1e-9, "{v}");
+    let text = {
+        let dir = tempfile::tempdir().unwrap();
+        let o = hardsoft(dir.path(), &["bench", "md", "--n", "343", "--steps", "100", "--vs", "lammps"]);
+        String::from_utf8(o.stdout).unwrap()
+    };
+    assert!(text.contains("ratio hardsoft / lammps"), "{text}");
+}
+
+#[test]
+fn bench_refuses_bad_flags_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, want) in [
+        (&["bench", "ed", "--nu", "0.9"][..], "volume_fraction"),
+        (&["bench", "ed", "--steps", "10"][..], "--steps is for `bench md`"),
+        (&["bench", "md", "--collisions", "10"][..], "--collisions and --tau are for `bench ed`"),
+        (&["bench", "md", "--vs", "gromacs"][..], "--vs = `gromacs`"),
+        (&["bench", "xx"][..], "bench engine `xx`"),
+        (&["bench", "md", "--threads", "0"][..], "--threads = 0"),
+    ] {
+        let o = hardsoft(dir.path(), args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(want), "{args:?}: {err}");
+    }
 }

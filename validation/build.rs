@@ -1,4 +1,7 @@
-// Records the git commit the program is built from, for provenance.json.
+// Records the git commit the program is built from, for provenance.json,
+// and embeds the recorded reference runs of `reference/data/` (see
+// src/recorded.rs), so that a report can use them from any folder.
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn main() {
@@ -19,4 +22,36 @@ fn main() {
     println!("cargo:rustc-env=HARDSOFT_GIT_COMMIT={commit}{}", if dirty { "-dirty" } else { "" });
     println!("cargo:rerun-if-changed=../.git/HEAD");
     println!("cargo:rerun-if-changed=../.git/index");
+
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../reference/data");
+    println!("cargo:rerun-if-changed={}", data.display());
+    let mut files = Vec::new();
+    collect(&data, &mut files);
+    files.sort();
+    let mut src = String::from(
+        "/// Files of `reference/data/`: (path below it, contents).\npub const FILES: &[(&str, &[u8])] = &[\n",
+    );
+    for f in &files {
+        println!("cargo:rerun-if-changed={}", f.display());
+        let rel = f.strip_prefix(&data).expect("below data").to_string_lossy().replace('\\', "/");
+        let abs = f.canonicalize().expect("readable file");
+        src.push_str(&format!("    ({rel:?}, include_bytes!({:?})),\n", abs.display().to_string()));
+    }
+    src.push_str("];\n");
+    let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR")).join("recorded_files.rs");
+    std::fs::write(out, src).expect("write recorded_files.rs");
+}
+
+/// Every file below `dir` (directories too, so that a new one triggers a rebuild).
+fn collect(dir: &Path, files: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            println!("cargo:rerun-if-changed={}", p.display());
+            collect(&p, files);
+        } else if p.file_name().is_some_and(|n| !n.to_string_lossy().starts_with('.')) {
+            files.push(p);
+        }
+    }
 }

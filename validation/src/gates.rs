@@ -105,6 +105,7 @@ impl Runner {
             force: true,
             progress: false,
             break_tc_rule: self.faults.break_tc_rule,
+            rerun_references: false,
         };
         run::run(name, &scene, &opts)?;
         self.done.insert(name.to_string(), dir.clone());

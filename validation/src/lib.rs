@@ -3,9 +3,11 @@
 //! reports. Reaches the engines only through their public run/observe
 //! interface.
 
+pub mod bench;
 pub mod gates;
 pub mod md;
 pub mod output;
+pub mod recorded;
 pub mod reference;
 pub mod run;
 pub mod scenes;

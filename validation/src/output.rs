@@ -58,6 +58,17 @@ impl Table {
     pub fn write(&self, path: &Path) -> anyhow::Result<()> {
         write_atomic(path, &self.to_csv()?)
     }
+
+    /// Reads what [`Table::to_csv`] wrote (every row as long as the header).
+    pub fn from_csv(bytes: &[u8]) -> anyhow::Result<Self> {
+        let mut r = csv::Reader::from_reader(bytes);
+        let header: Vec<String> = r.headers()?.iter().map(str::to_string).collect();
+        let mut rows = Vec::new();
+        for rec in r.records() {
+            rows.push(rec?.iter().map(str::to_string).collect());
+        }
+        Ok(Self { header, rows })
+    }
 }
 
 /// A number as written in CSV: the shortest text that reads back to the

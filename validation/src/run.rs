@@ -30,6 +30,24 @@ pub struct RunOptions {
     /// Test-only: run the ED without the TC rule whatever the scene says,
     /// so that the tests can check that the TC gates catch it.
     pub break_tc_rule: bool,
+    /// Run LAMMPS/LIGGGHTS even where a recording of the same work exists
+    /// in `reference/data/` (see [`crate::recorded`]).
+    pub rerun_references: bool,
+}
+
+impl RunOptions {
+    /// Defaults for a run into `out`: generated state, no overwrite, no
+    /// progress bars, recordings used where they match.
+    pub fn new(out: impl Into<PathBuf>) -> Self {
+        Self {
+            out: out.into(),
+            state: None,
+            force: false,
+            progress: false,
+            break_tc_rule: false,
+            rerun_references: false,
+        }
+    }
 }
 
 /// What a finished run reports back.
@@ -42,10 +60,14 @@ pub struct RunResult {
 pub const STATE_FILE: &str = "initial_state.txt";
 
 pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunResult> {
-    // A missing reference binary is found before any work is done.
+    // A missing reference binary is found before any work is done (unless
+    // a recording of the same work stands in for it).
     for e in &scene.engines {
         if let Some(code) = ReferenceCode::from_engine(*e) {
-            reference::locate_binary(code, &reference_options(scene, code)?)?;
+            let recorded = !opts.rerun_references && recording(name, scene, code).is_some();
+            if !recorded {
+                reference::locate_binary(code, &reference_options(scene, code)?)?;
+            }
         }
     }
     prepare_folder(&opts.out, opts.force)?;
@@ -234,11 +256,18 @@ fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyh
         let case_dir = if sweep { out.join(&case.label) } else { out.clone() };
         let grid = sampling_grid(&case.scene);
         let pb = progress_bar(opts.progress && m > 1, m as u64, "replicas");
+        let label = if sweep { case.label.as_str() } else { "" };
         let outcomes: Vec<Vec<EngineOutcome>> = (0..m)
             .into_par_iter()
             .map(|k| {
                 let dir = replica_dir(&case_dir, m, k);
                 std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+                let recorded = |code: ReferenceCode| {
+                    if opts.rerun_references {
+                        return None;
+                    }
+                    recording(name, scene, code)?.run(label, k, &starts[k].sha)
+                };
                 let r = run_engines::<D>(
                     &case.scene,
                     &starts[k].state,
@@ -246,6 +275,7 @@ fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyh
                     &dir,
                     opts.progress && m == 1,
                     opts.break_tc_rule,
+                    &recorded,
                 );
                 pb.inc(1);
                 r
@@ -361,6 +391,7 @@ fn run_engines<const D: usize>(
     dir: &Path,
     progress: bool,
     break_tc_rule: bool,
+    recorded: &dyn Fn(ReferenceCode) -> Option<crate::recorded::RecordedRun>,
 ) -> anyhow::Result<Vec<EngineOutcome>> {
     let mut out = Vec::new();
     for kind in &scene.engines {
@@ -370,7 +401,10 @@ fn run_engines<const D: usize>(
             EngineKind::Md => crate::md::run_md::<D>(scene, state, grid, dir, progress)?,
             EngineKind::Lammps | EngineKind::Liggghts => {
                 let code = ReferenceCode::from_engine(*kind).expect("a reference engine");
-                run_reference::<D>(code, scene, state, dir)?
+                match recorded(code) {
+                    Some(rec) => recorded_reference(code, rec, dir)?,
+                    None => run_reference::<D>(code, scene, state, dir)?,
+                }
             }
         };
         summary["wall_s"] = json!(t.elapsed().as_secs_f64());
@@ -435,6 +469,25 @@ fn run_reference<const D: usize>(code: ReferenceCode, scene: &Scene, state: &Sta
     summary["final"] = final_values(&run.table);
     summary["provenance"] = run.provenance();
     Ok((summary, run.table, None))
+}
+
+/// A recorded run standing in for the code: the same table, written where
+/// the run would have written it, with the recording's provenance.
+fn recorded_reference(code: ReferenceCode, rec: crate::recorded::RecordedRun, dir: &Path) -> EngineRun {
+    rec.table.write(&dir.join(code.csv_file()))?;
+    let summary = json!({
+        "final": final_values(&rec.table),
+        "source": "recorded",
+        "version": rec.provenance["version"],
+        "provenance": rec.provenance,
+    });
+    Ok((summary, rec.table, None))
+}
+
+/// The embedded recording of `code` for the scene `name`, if it is of this
+/// scene (see [`crate::recorded`]).
+fn recording(name: &str, scene: &Scene, code: ReferenceCode) -> Option<crate::recorded::Recording> {
+    crate::recorded::Recording::embedded(name, code).filter(|r| r.is_of(scene))
 }
 
 /// The mean over replicas, row by row on their common grid (rows beyond

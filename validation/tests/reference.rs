@@ -607,11 +607,9 @@ fn long_run_md_and_lammps_agree_statistically() {
     .unwrap();
     let dir = scratch("long-run");
     let opts = hardsoft_validation::run::RunOptions {
-        out: dir.clone(),
-        state: None,
         force: true,
-        progress: false,
-        break_tc_rule: false,
+        rerun_references: true,
+        ..hardsoft_validation::run::RunOptions::new(dir.clone())
     };
     hardsoft_validation::run::run("long-run", &scene, &opts).unwrap();
     let read = |k: usize, f: &str| Series::read(&dir.join(format!("replicas/{k}/{f}"))).unwrap();

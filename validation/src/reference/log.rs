@@ -50,6 +50,11 @@ fn clean(name: &str) -> String {
     name.strip_prefix("c_").or_else(|| name.strip_prefix("v_")).unwrap_or(name).to_string()
 }
 
+/// The seconds of a `Loop time of 1.234 on 1 procs for …` line.
+pub fn loop_seconds(line: &str) -> Option<f64> {
+    line.strip_prefix("Loop time of")?.split_whitespace().next()?.parse().ok()
+}
+
 /// Parses a whole log. `ERROR` lines fail it; so does a block without its
 /// `Loop time of` line.
 pub fn parse_log(text: &str) -> Result<ThermoLog, LogError> {

@@ -258,6 +258,9 @@ pub struct ReferenceRun {
     /// `WARNING` lines of the log.
     pub warnings: Vec<String>,
     pub wall_s: f64,
+    /// The code's own `Loop time of …` (seconds, summed over blocks): the
+    /// time stepping alone, without start-up and reading the data file.
+    pub loop_s: Option<f64>,
 }
 
 impl ReferenceRun {
@@ -278,6 +281,7 @@ impl ReferenceRun {
             "pair_style": self.deck.pair_style.map(|s| s.name()),
             "parameters": parameters_json(p),
             "wall_s": self.wall_s,
+            "loop_s": self.loop_s,
         })
     }
 
@@ -774,6 +778,7 @@ pub fn run<const D: usize>(
         log,
         warnings: parsed.warnings.clone(),
         wall_s,
+        loop_s: parsed.blocks.iter().map(|b| log::loop_seconds(&b.loop_line)).sum(),
     })
 }
 

@@ -1,0 +1,344 @@
+//! Recorded reference runs: `reference/data/<scene>/<code>/` holds what
+//! LAMMPS or LIGGGHTS gave for a built-in scene, with the exact command, the
+//! code's version and the scene that produced it (`record.json`), so that
+//! comparisons can be repeated, reports can use the series without the code
+//! installed (the files are embedded in the binary), and a newer code
+//! version's differences can be seen (`hardsoft reference compare`).
+//!
+//! A recording is used in place of a fresh run only when it is the same
+//! work: the scene, with its engines reduced to the code, serialises to the
+//! recorded scene text, and the initial state of the replica has the
+//! recorded SHA-256. Anything else (another scene, a changed generator, a
+//! changed `[md]` law) runs the code.
+//!
+//! Layout of one recording, as a run folder of the scene with
+//! `engines = [code]` would have it: `record.json`, `in.hardsoft` (the deck
+//! of the first run, for reading), and `[<case>/][replicas/<k>/]<code>.csv`
+//! per run (plus the replica mean `[<case>/]<code>.csv` when there are
+//! replicas).
+
+use crate::output::{write_atomic, write_json, Table};
+use crate::reference::{ReferenceCode, INPUT_FILE};
+use crate::run::{self, RunOptions};
+use anyhow::{bail, Context};
+use hardsoft_core::scene::EngineKind;
+use hardsoft_core::Scene;
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+mod embedded {
+    include!(concat!(env!("OUT_DIR"), "/recorded_files.rs"));
+}
+
+/// The description file of a recording.
+pub const RECORD_FILE: &str = "record.json";
+
+/// Where recordings live in the source tree.
+pub const DATA_DIR: &str = "reference/data";
+
+/// One recording: its files by path below `<scene>/<code>/`.
+#[derive(Clone, Debug)]
+pub struct Recording {
+    pub scene: String,
+    pub code: ReferenceCode,
+    /// `record.json`.
+    pub record: Value,
+    files: BTreeMap<String, Vec<u8>>,
+    /// Where it came from: `embedded` or a folder.
+    pub origin: String,
+}
+
+/// One recorded run of the code.
+#[derive(Clone, Debug)]
+pub struct RecordedRun {
+    pub table: Table,
+    /// What goes into the run's `provenance.json` for it.
+    pub provenance: Value,
+    pub file: String,
+}
+
+/// The scene a recording is made of: the scene with `engines = [code]`
+/// (the other engines do not change what the code computes).
+pub fn reduced_scene(scene: &Scene, code: ReferenceCode) -> Scene {
+    let mut s = scene.clone();
+    s.engines = vec![match code {
+        ReferenceCode::Lammps => EngineKind::Lammps,
+        ReferenceCode::Liggghts => EngineKind::Liggghts,
+    }];
+    s.description = None;
+    s
+}
+
+impl Recording {
+    /// The recording of `scene`/`code` embedded in this binary.
+    pub fn embedded(scene: &str, code: ReferenceCode) -> Option<Self> {
+        let prefix = format!("{scene}/{}/", code.name());
+        let files: BTreeMap<String, Vec<u8>> = embedded::FILES
+            .iter()
+            .filter_map(|(p, b)| p.strip_prefix(&prefix).map(|r| (r.to_string(), b.to_vec())))
+            .collect();
+        Self::from_files(scene, code, files, "embedded".into()).ok()
+    }
+
+    /// The recording in `data_dir/<scene>/<code>/` on disk.
+    pub fn from_dir(data_dir: &Path, scene: &str, code: ReferenceCode) -> anyhow::Result<Self> {
+        let dir = data_dir.join(scene).join(code.name());
+        let mut files = BTreeMap::new();
+        read_tree(&dir, &dir, &mut files)?;
+        Self::from_files(scene, code, files, dir.display().to_string())
+    }
+
+    fn from_files(
+        scene: &str,
+        code: ReferenceCode,
+        files: BTreeMap<String, Vec<u8>>,
+        origin: String,
+    ) -> anyhow::Result<Self> {
+        let bytes = files.get(RECORD_FILE).with_context(|| format!("{origin}: no {RECORD_FILE}"))?;
+        let record: Value = serde_json::from_slice(bytes).with_context(|| format!("{origin}/{RECORD_FILE}"))?;
+        Ok(Self { scene: scene.into(), code, record, files, origin })
+    }
+
+    /// The recorded scene text.
+    pub fn scene_toml(&self) -> &str {
+        self.record["scene_toml"].as_str().unwrap_or("")
+    }
+
+    /// The code's version line when it was recorded.
+    pub fn version(&self) -> &str {
+        self.record["version"].as_str().unwrap_or("unknown")
+    }
+
+    /// Whether this recording is of `scene` (see the module notes).
+    pub fn is_of(&self, scene: &Scene) -> bool {
+        reduced_scene(scene, self.code).to_toml() == self.scene_toml()
+    }
+
+    /// The recorded run of `case` (its label; `""` without a sweep) and
+    /// `replica`, if its initial state was the one with `sha256`.
+    pub fn run(&self, case: &str, replica: usize, sha256: &str) -> Option<RecordedRun> {
+        let runs = self.record["runs"].as_array()?;
+        let r = runs.iter().find(|r| {
+            r["case"].as_str() == Some(case)
+                && r["replica"].as_u64() == Some(replica as u64)
+                && r["initial_state_sha256"].as_str() == Some(sha256)
+        })?;
+        let file = r["file"].as_str()?.to_string();
+        let table = Table::from_csv(self.files.get(&file)?).ok()?;
+        let provenance = json!({
+            "code": self.code.name(),
+            "source": "recorded",
+            "recording": format!("{DATA_DIR}/{}/{}/{file}", self.scene, self.code.name()),
+            "origin": self.origin,
+            "version": self.version(),
+            "command": r["command"],
+            "recorded_with": self.record["recorded_with"],
+            "recorded_by_hardsoft": self.record["hardsoft_git_commit"],
+            "initial_state_sha256": sha256,
+            "wall_s_when_recorded": r["wall_s"],
+            "rerun": "pass --rerun-references to run the code instead",
+        });
+        Some(RecordedRun { table, provenance, file })
+    }
+
+    /// Paths of the recorded per-run CSV files.
+    pub fn run_files(&self) -> Vec<String> {
+        self.record["runs"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|r| r["file"].as_str().map(str::to_string)).collect())
+            .unwrap_or_default()
+    }
+
+    pub fn file(&self, path: &str) -> Option<&[u8]> {
+        self.files.get(path).map(Vec::as_slice)
+    }
+}
+
+fn read_tree(root: &Path, dir: &Path, files: &mut BTreeMap<String, Vec<u8>>) -> anyhow::Result<()> {
+    let entries = std::fs::read_dir(dir).with_context(|| format!("cannot read recording {}", dir.display()))?;
+    for e in entries {
+        let p = e?.path();
+        if p.is_dir() {
+            read_tree(root, &p, files)?;
+        } else if p.file_name().is_some_and(|n| !n.to_string_lossy().starts_with('.')) {
+            let rel = p.strip_prefix(root).expect("below root").to_string_lossy().replace('\\', "/");
+            files.insert(rel, std::fs::read(&p).with_context(|| format!("cannot read {}", p.display()))?);
+        }
+    }
+    Ok(())
+}
+
+/// The file of one run inside a run folder (and a recording):
+/// `[<case>/][replicas/<k>/]<code>.csv`.
+pub fn run_file(scene: &Scene, case: &str, replica: usize, code: ReferenceCode) -> String {
+    let mut p = String::new();
+    if scene.is_sweep() {
+        p.push_str(case);
+        p.push('/');
+    }
+    if scene.replicas > 1 {
+        p.push_str(&format!("replicas/{replica}/"));
+    }
+    p.push_str(&code.csv_file());
+    p
+}
+
+/// `hardsoft reference record`: runs `code` on the scene (engines reduced
+/// to it) and writes the recording into `data_dir/<scene>/<code>/`,
+/// replacing an older one only once the new one is complete.
+pub fn record(
+    name: &str,
+    scene: &Scene,
+    code: ReferenceCode,
+    data_dir: &Path,
+    progress: bool,
+) -> anyhow::Result<PathBuf> {
+    if scene.md_contact_time().is_none() {
+        bail!("scene {name} has no [md] contact_time or tau_c0: the reference codes take their contact law from [md]");
+    }
+    let reduced = reduced_scene(scene, code);
+    let parent = data_dir.join(name);
+    std::fs::create_dir_all(&parent).with_context(|| format!("cannot create {}", parent.display()))?;
+    let work = parent.join(format!(".{}.run.{}", code.name(), std::process::id()));
+    let staging = parent.join(format!(".{}.new.{}", code.name(), std::process::id()));
+    let _ = std::fs::remove_dir_all(&work);
+    let _ = std::fs::remove_dir_all(&staging);
+    let opts = RunOptions {
+        out: work.clone(),
+        state: None,
+        force: true,
+        progress,
+        break_tc_rule: false,
+        rerun_references: true,
+    };
+    let result = run::run(name, &reduced, &opts);
+    let assembled = result.and_then(|_| assemble(name, &reduced, code, &work, &staging));
+    let _ = std::fs::remove_dir_all(&work);
+    if let Err(e) = assembled {
+        let _ = std::fs::remove_dir_all(&staging);
+        return Err(e);
+    }
+    let dest = parent.join(code.name());
+    let _ = std::fs::remove_dir_all(&dest);
+    std::fs::rename(&staging, &dest).with_context(|| format!("cannot move the recording to {}", dest.display()))?;
+    Ok(dest)
+}
+
+fn assemble(name: &str, scene: &Scene, code: ReferenceCode, work: &Path, staging: &Path) -> anyhow::Result<()> {
+    let prov: Value = serde_json::from_slice(&std::fs::read(work.join("provenance.json"))?)?;
+    let summary: Value = serde_json::from_slice(&std::fs::read(work.join("summary.json"))?)?;
+    let shas: Vec<String> = match &prov["initial_state"] {
+        Value::Array(a) => a.iter().map(|s| s["sha256"].as_str().unwrap_or("").to_string()).collect(),
+        one => vec![one["sha256"].as_str().unwrap_or("").to_string()],
+    };
+    let refs = prov["references"].as_array().context("provenance.json lists no reference runs")?;
+    let mut runs = Vec::new();
+    let mut version = String::new();
+    for r in refs {
+        let case = r["case"].as_str().unwrap_or("").to_string();
+        let k = r["replica"].as_u64().unwrap_or(0) as usize;
+        let p = &r["provenance"];
+        version = p["version"].as_str().unwrap_or("unknown").to_string();
+        let file = run_file(scene, &case, k, code);
+        let dst = staging.join(&file);
+        std::fs::create_dir_all(dst.parent().expect("file in a folder"))?;
+        std::fs::copy(work.join(&file), &dst).with_context(|| format!("copying {file}"))?;
+        if runs.is_empty() {
+            let deck = Path::new(&file).with_file_name(INPUT_FILE);
+            std::fs::copy(work.join(&deck), staging.join(INPUT_FILE)).context("copying the deck")?;
+        }
+        runs.push(json!({
+            "case": case,
+            "replica": k,
+            "file": file,
+            "command": p["command"],
+            "initial_state_sha256": shas.get(k),
+            "wall_s": p["wall_s"],
+            "loop_s": p["loop_s"],
+            "warnings": p["warnings"],
+        }));
+    }
+    // Replica means, as the run wrote them.
+    for case in scene.cases() {
+        let label = if scene.is_sweep() { format!("{}/", case.label) } else { String::new() };
+        let mean = format!("{label}{}", code.csv_file());
+        if scene.replicas > 1 && work.join(&mean).is_file() {
+            let dst = staging.join(&mean);
+            std::fs::create_dir_all(dst.parent().expect("file in a folder"))?;
+            std::fs::copy(work.join(&mean), dst)?;
+        }
+    }
+    let record = json!({
+        "scene": name,
+        "code": code.name(),
+        "version": version,
+        "recorded_with": format!("hardsoft reference record {name} --code {}", code.name()),
+        "hardsoft_version": env!("CARGO_PKG_VERSION"),
+        "hardsoft_git_commit": env!("HARDSOFT_GIT_COMMIT"),
+        "machine": prov["machine"],
+        "scene_toml": scene.to_toml(),
+        "status": summary["status"],
+        "runs": runs,
+    });
+    write_json(&staging.join(RECORD_FILE), &record)?;
+    write_atomic(&staging.join("scene.toml"), scene.to_toml().as_bytes())
+}
+
+/// One recorded run against a fresh one.
+#[derive(Clone, Debug)]
+pub struct RunDifference {
+    pub file: String,
+    /// Largest `|E_fresh − E_recorded| / E_recorded` over the rows.
+    pub max_rel_energy: f64,
+    pub rows: usize,
+}
+
+/// What `hardsoft reference compare` found.
+#[derive(Clone, Debug)]
+pub struct Comparison {
+    pub recorded_version: String,
+    pub fresh_version: String,
+    pub runs: Vec<RunDifference>,
+}
+
+impl Comparison {
+    pub fn max_rel_energy(&self) -> f64 {
+        self.runs.iter().map(|r| r.max_rel_energy).fold(0.0, f64::max)
+    }
+}
+
+/// Runs the code afresh on the recorded scene (into `work`) and compares
+/// every recorded run row by row.
+pub fn compare(rec: &Recording, work: &Path, progress: bool) -> anyhow::Result<Comparison> {
+    let scene = Scene::from_toml(rec.scene_toml()).context("the recorded scene")?;
+    let opts = RunOptions {
+        out: work.to_path_buf(),
+        state: None,
+        force: true,
+        progress,
+        break_tc_rule: false,
+        rerun_references: true,
+    };
+    run::run(&rec.scene, &scene, &opts)?;
+    let prov: Value = serde_json::from_slice(&std::fs::read(work.join("provenance.json"))?)?;
+    let fresh_version = prov["references"][0]["provenance"]["version"].as_str().unwrap_or("unknown").to_string();
+    let mut runs = Vec::new();
+    for file in rec.run_files() {
+        let old = Table::from_csv(rec.file(&file).with_context(|| format!("recording lacks {file}"))?)?;
+        let new =
+            Table::from_csv(&std::fs::read(work.join(&file)).with_context(|| format!("fresh run lacks {file}"))?)?;
+        let col = |t: &Table| t.header.iter().position(|h| h == "E").context("no E column");
+        let (co, cn) = (col(&old)?, col(&new)?);
+        if old.rows.len() != new.rows.len() {
+            bail!("{file}: recorded {} rows, fresh run {} rows", old.rows.len(), new.rows.len());
+        }
+        let mut worst = 0.0f64;
+        for (a, b) in old.rows.iter().zip(&new.rows) {
+            let (a, b): (f64, f64) = (a[co].parse()?, b[cn].parse()?);
+            worst = worst.max(((b - a) / a).abs());
+        }
+        runs.push(RunDifference { file, max_rel_energy: worst, rows: old.rows.len() });
+    }
+    Ok(Comparison { recorded_version: rec.version().into(), fresh_version, runs })
+}
