@@ -201,11 +201,15 @@ impl<const D: usize> State<D> {
         let diameter = diameter.ok_or_else(|| missing("diameter"))?;
         let mass = mass.ok_or_else(|| missing("mass"))?;
         let time = time.ok_or_else(|| missing("time"))?;
-        if !(length.is_finite() && length > 0.0 && diameter > 0.0 && mass > 0.0 && time.is_finite()) {
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !(positive(length) && positive(diameter) && positive(mass) && time.is_finite()) {
             return Err(fail("box_length, diameter and mass must be positive and finite".into()));
         }
-        let mut positions = Vec::with_capacity(n);
-        let mut velocities = Vec::with_capacity(n);
+        // The header's count is checked against the data below; it must not
+        // size an allocation (a corrupted count would abort the program).
+        let rows = body.lines().count();
+        let mut positions = Vec::with_capacity(n.min(rows));
+        let mut velocities = Vec::with_capacity(n.min(rows));
         for (no, line) in lines {
             let mut vals = [0.0; 6];
             let mut count = 0;
