@@ -245,7 +245,7 @@ proptest! {
             let body = &changed[..end];
             if body.ends_with('\n') {
                 match State::<3>::from_text(&with_valid_checksum(body), "fuzz") {
-                    Ok(s) => prop_assert!(s.len() >= 1 && s.diameter.is_finite() && s.mass.is_finite()),
+                    Ok(s) => prop_assert!(!s.is_empty() && s.diameter.is_finite() && s.mass.is_finite()),
                     Err(e) => prop_assert!(!e.to_string().is_empty()),
                 }
             }
