@@ -3,7 +3,7 @@
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use hardsoft_validation::{bench, gates, run, scenes};
+use hardsoft_validation::{bench, calibrate, gates, run, scenes};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -189,6 +189,24 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Measure the factor alpha for which ED with the TC contact time
+    /// alpha*t_c cools like MD with contact duration t_c, for each [md]
+    /// contact time of the scene (and the [calibrate] volume fractions and
+    /// restitutions), with a bootstrap interval over replicas; writes
+    /// calibration.csv and calibration.json.
+    Calibrate {
+        /// Scene file (TOML) or built-in scene name (e.g. calibrate-fig2).
+        scene: String,
+        /// Output folder [default: runs/calibrate-<scene name>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite an earlier calibration in the folder.
+        #[arg(long)]
+        force: bool,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Write only the shared initial state of a scene (lattice, velocities,
     /// elastic thermalization).
     Init {
@@ -327,6 +345,14 @@ fn real_main() -> anyhow::Result<bool> {
             } else {
                 println!("{}", bench::describe(&v));
             }
+            Ok(true)
+        }
+        Command::Calibrate { scene, out, force, quiet } => {
+            let (name, scene) = scenes::load(&scene)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("calibrate-{name}")));
+            let points = calibrate::calibrate(&name, &scene, &out, force, !quiet)?;
+            print!("{}", calibrate::describe(&points));
+            println!("wrote {}", out.join("calibration.csv").display());
             Ok(true)
         }
         Command::Init { scene, out, quiet } => {

@@ -4,6 +4,7 @@
 //! interface.
 
 pub mod bench;
+pub mod calibrate;
 pub mod gates;
 pub mod md;
 pub mod output;

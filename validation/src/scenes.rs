@@ -11,6 +11,7 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("elastic-3d", include_str!("../../reference/scenes/elastic-3d.toml")),
     ("tc-3d", include_str!("../../reference/scenes/tc-3d.toml")),
     ("ed-md-3d", include_str!("../../reference/scenes/ed-md-3d.toml")),
+    ("calibrate-fig2", include_str!("../../reference/scenes/calibrate-fig2.toml")),
 ];
 
 /// A scene from a file path or a built-in name, with the name to use for it.

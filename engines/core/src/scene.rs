@@ -147,6 +147,41 @@ pub struct Scene {
     pub observe: Observe,
     #[serde(default)]
     pub output: Output,
+    /// `hardsoft calibrate`: the ED contact-time factor grid and fit window.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibrate: Option<Calibrate>,
+}
+
+/// How `hardsoft calibrate` finds the factor `α` for which ED with `α t_c`
+/// matches MD with `t_c` (one fit per `[md]` contact time of the sweep).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Calibrate {
+    /// The grid of factors `α` run in ED, increasing; the fit interpolates
+    /// between them, so the optimum must lie inside.
+    #[serde(default = "default_alpha")]
+    pub alpha: Vec<f64>,
+    /// The τ window `[lo, hi]` of the least-squares objective on
+    /// `ln(E/E_τ)`; default: from the first sample after the start to the stop.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tau_window: Option<[f64; 2]>,
+    /// Further volume fractions to calibrate at (the scene's own comes first).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub volume_fraction: Vec<f64>,
+    /// Further restitutions to calibrate at (the scene's own comes first).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub restitution: Vec<f64>,
+}
+
+fn default_alpha() -> Vec<f64> {
+    // Measured: α ≈ 0.2–0.3 at τ_c(0) = 0.3–1 (3D, ν = 0.25, r = 0.99), far
+    // below the seed's 0.7, so the grid reaches down to 0.05.
+    vec![0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.7, 1.0]
+}
+impl Default for Calibrate {
+    fn default() -> Self {
+        Self { alpha: default_alpha(), tau_window: None, volume_fraction: Vec::new(), restitution: Vec::new() }
+    }
 }
 
 fn one_rank() -> usize {
@@ -453,6 +488,7 @@ impl Scene {
         self.validate_ed()?;
         self.validate_md()?;
         self.validate_references()?;
+        self.validate_calibrate()?;
         if self.output.samples < 2 || self.output.samples > 1_000_000 {
             return Err(invalid(
                 "output.samples",
@@ -639,6 +675,57 @@ impl Scene {
                     0.0,
                     "cannot be used with soft spheres: r = 0 is overdamped, no finite contact time exists (k and γ grow with ln² r); use r > 0",
                 ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_calibrate(&self) -> Result<(), SceneError> {
+        let Some(c) = &self.calibrate else { return Ok(()) };
+        let list = |v: &[f64]| format!("{v:?}");
+        if c.alpha.len() < 4 || c.alpha.len() > 64 {
+            return Err(invalid(
+                "calibrate.alpha",
+                list(&c.alpha),
+                "must give 4 to 64 factors (the fit interpolates between them)",
+            ));
+        }
+        if c.alpha.iter().any(|a| !(a.is_finite() && *a > 0.0)) || c.alpha.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(invalid("calibrate.alpha", list(&c.alpha), "must be positive, finite and increasing"));
+        }
+        if let Some([lo, hi]) = c.tau_window {
+            if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && hi > lo) {
+                return Err(invalid("calibrate.tau_window", list(&[lo, hi]), "must be [lo, hi] with 0 <= lo < hi"));
+            }
+        }
+        if self.replicas < 4 {
+            return Err(invalid(
+                "replicas",
+                self.replicas,
+                "must be at least 4 for calibrate (the interval of α comes from the spread over replicas)",
+            ));
+        }
+        if !self.has_engine(EngineKind::Md) || self.md_contact_time().is_none() {
+            return Err(invalid(
+                "engines",
+                format!("{:?}", self.engine_names()),
+                "must include \"md\" with an [md] contact time for calibrate",
+            ));
+        }
+        for (field, values) in
+            [("calibrate.volume_fraction", &c.volume_fraction), ("calibrate.restitution", &c.restitution)]
+        {
+            for &v in values {
+                let mut s = self.clone();
+                s.calibrate = None;
+                if field.ends_with("volume_fraction") {
+                    s.volume_fraction = v;
+                } else {
+                    s.restitution = v;
+                }
+                if let Err(e) = s.validate() {
+                    return Err(invalid(field, v, format!("makes an invalid scene: {e}")));
+                }
             }
         }
         Ok(())

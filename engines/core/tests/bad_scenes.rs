@@ -37,6 +37,10 @@ fn table() -> Vec<(&'static str, String, Vec<&'static str>)> {
         ("unknown lammps pair style", format!("{BASE}{stop}[lammps]\npair_style = \"lj/cut\"\n"), vec!["`lammps.pair_style = \"lj/cut\"`", "gran/hooke"]),
         ("zero mpi ranks", format!("{BASE}{stop}[liggghts]\nmpi_ranks = 0\n"), vec!["`liggghts.mpi_ranks = 0`", "[1, 4096]"]),
         ("references with a collision stop", format!("{BASE}engines = [\"lammps\"]\n[stop]\ncollisions = 10\n[md]\ntau_c0 = 0.01\n"), vec!["`stop.collisions = 10`", "do not count collisions"]),
+        ("calibrate alpha not increasing", format!("{BASE}replicas = 4\nengines = [\"ed\", \"md\"]\n{stop}[md]\ntau_c0 = 0.1\n[calibrate]\nalpha = [0.5, 0.3, 0.7, 1.0]\n"), vec!["`calibrate.alpha = [0.5, 0.3, 0.7, 1.0]`", "increasing"]),
+        ("calibrate with few replicas", format!("{BASE}replicas = 2\nengines = [\"ed\", \"md\"]\n{stop}[md]\ntau_c0 = 0.1\n[calibrate]\n"), vec!["`replicas = 2`", "at least 4 for calibrate"]),
+        ("calibrate without md", format!("{BASE}replicas = 4\n{stop}[calibrate]\n"), vec!["`engines = [\"ed\"]`", "must include \"md\""]),
+        ("calibrate at a bad restitution", format!("{BASE}replicas = 4\nengines = [\"ed\", \"md\"]\n{stop}[md]\ntau_c0 = 0.1\n[calibrate]\nrestitution = [1.5]\n"), vec!["`calibrate.restitution = 1.5`", "invalid scene"]),
         ("negative temperature", format!("{BASE}temperature = -1.0\n{stop}"), vec!["`temperature = -1`", "positive"]),
     ]
 }
