@@ -275,3 +275,27 @@ fn bench_refuses_bad_flags_by_name() {
         assert!(!o.status.success() && err.contains(want), "{args:?}: {err}");
     }
 }
+
+/// Resource guards: a scene that cannot fit in memory, or is estimated far
+/// beyond its `[limits] wall_minutes`, is refused before anything is
+/// written, with the estimate.
+#[test]
+fn runs_beyond_memory_or_budget_are_refused_up_front() {
+    let dir = tempfile::tempdir().unwrap();
+    let big = "dim = 3\nparticles = 90000000\nvolume_fraction = 0.25\nrestitution = 0.9\n[stop]\ntau = 10.0\n";
+    // 5 minutes for ED and MD of 8000 particles to τ = 100 at τ_c(0) = 0.01:
+    // 1.2e12 MD atom-steps (2D·τ·50/(λ τ_c(0)) steps), hours on any machine.
+    let slow = "dim = 3\nparticles = 8000\nvolume_fraction = 0.25\nrestitution = 0.99\nengines = [\"ed\", \"md\"]\n\
+                [stop]\ntau = 100.0\n[md]\ntau_c0 = 0.01\n[limits]\nwall_minutes = 5\n";
+    for (name, text, want) in [("big", big, "GB of memory"), ("slow", slow, "`limits.wall_minutes = 5`")] {
+        let scene = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&scene, text).unwrap();
+        let o = hardsoft(dir.path(), &["run", scene.to_str().unwrap(), "--out", name]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains(want) && err.contains("estimated") || err.contains("needs about"),
+            "{err}"
+        );
+        assert!(!dir.path().join(name).exists(), "{name}: nothing may be written");
+    }
+}

@@ -6,6 +6,7 @@
 pub mod bench;
 pub mod calibrate;
 pub mod gates;
+pub mod limits;
 pub mod md;
 pub mod output;
 pub mod recorded;

@@ -67,6 +67,9 @@ pub fn reduced_scene(scene: &Scene, code: ReferenceCode) -> Scene {
         ReferenceCode::Liggghts => EngineKind::Liggghts,
     }];
     s.description = None;
+    // Neither changes what the code computes.
+    s.limits = Default::default();
+    s.calibrate = None;
     s
 }
 

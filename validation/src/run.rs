@@ -70,6 +70,8 @@ pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunRe
             }
         }
     }
+    // Memory and time: refused up front when they cannot fit.
+    crate::limits::check(scene, rayon::current_num_threads())?;
     prepare_folder(&opts.out, opts.force)?;
     match scene.dim {
         2 => run_dim::<2>(name, scene, opts),

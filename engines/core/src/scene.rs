@@ -147,9 +147,28 @@ pub struct Scene {
     pub observe: Observe,
     #[serde(default)]
     pub output: Output,
+    /// Resource budget: a run whose estimate is far beyond it is refused.
+    #[serde(default, skip_serializing_if = "Limits::is_empty")]
+    pub limits: Limits,
     /// `hardsoft calibrate`: the ED contact-time factor grid and fit window.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibrate: Option<Calibrate>,
+}
+
+/// What a run may cost (`[limits]`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// Wall-clock budget in minutes; a run estimated at more than three
+    /// times it is refused before it starts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_minutes: Option<f64>,
+}
+
+impl Limits {
+    pub fn is_empty(&self) -> bool {
+        self.wall_minutes.is_none()
+    }
 }
 
 /// How `hardsoft calibrate` finds the factor `α` for which ED with `α t_c`
@@ -489,6 +508,11 @@ impl Scene {
         self.validate_md()?;
         self.validate_references()?;
         self.validate_calibrate()?;
+        if let Some(w) = self.limits.wall_minutes {
+            if !(w.is_finite() && w > 0.0) {
+                return Err(invalid("limits.wall_minutes", w, "must be a positive number of minutes"));
+            }
+        }
         if self.output.samples < 2 || self.output.samples > 1_000_000 {
             return Err(invalid(
                 "output.samples",

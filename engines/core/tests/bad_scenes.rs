@@ -41,6 +41,7 @@ fn table() -> Vec<(&'static str, String, Vec<&'static str>)> {
         ("calibrate with few replicas", format!("{BASE}replicas = 2\nengines = [\"ed\", \"md\"]\n{stop}[md]\ntau_c0 = 0.1\n[calibrate]\n"), vec!["`replicas = 2`", "at least 4 for calibrate"]),
         ("calibrate without md", format!("{BASE}replicas = 4\n{stop}[calibrate]\n"), vec!["`engines = [\"ed\"]`", "must include \"md\""]),
         ("calibrate at a bad restitution", format!("{BASE}replicas = 4\nengines = [\"ed\", \"md\"]\n{stop}[md]\ntau_c0 = 0.1\n[calibrate]\nrestitution = [1.5]\n"), vec!["`calibrate.restitution = 1.5`", "invalid scene"]),
+        ("zero wall budget", format!("{BASE}{stop}[limits]\nwall_minutes = 0\n"), vec!["`limits.wall_minutes = 0`", "positive number of minutes"]),
         ("negative temperature", format!("{BASE}temperature = -1.0\n{stop}"), vec!["`temperature = -1`", "positive"]),
     ]
 }

@@ -1,0 +1,154 @@
+//! Resource guards (issue 10): before a run starts, its memory and wall
+//! time are estimated from the scene; a run that cannot fit in the memory
+//! this machine has, or that would take far longer than the scene's
+//! `[limits] wall_minutes`, is refused with the estimate, instead of being
+//! killed hours later or swapping the machine to a halt.
+//!
+//! The rates are this code's own, measured on the 2-core machine of the
+//! project (`hardsoft bench`), and rounded down; the estimate is meant to be
+//! right within a factor of about two, hence the factor three of the time
+//! guard.
+
+use anyhow::bail;
+use hardsoft_core::scene::{EngineKind, StopAt};
+use hardsoft_core::{theory, Scene};
+
+/// ED binary collisions per second (bench: 3.4e5 at N = 8788, 3D elastic).
+const ED_COLLISIONS_PER_S: f64 = 2.5e5;
+/// MD atom-steps per second and thread (bench: 6–8e7 at N = 2197).
+const MD_ATOM_STEPS_PER_S: f64 = 4e7;
+/// LAMMPS / LIGGGHTS atom-steps per second, one process (physics.md:
+/// 1.9–4.4e7).
+const REFERENCE_ATOM_STEPS_PER_S: f64 = 2e7;
+/// Bytes per particle of one engine instance, with room (bench peak RSS:
+/// ED about 1 kB per particle at N = 8788 including the program itself).
+const ED_BYTES: f64 = 400.0;
+const MD_BYTES: f64 = 800.0;
+/// The state, its text (17 digits per coordinate) and the generator.
+const STATE_BYTES: f64 = 600.0;
+/// A run estimated at more than this many times its budget is refused.
+pub const WALL_FACTOR: f64 = 3.0;
+
+/// What a run is expected to cost.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Estimate {
+    pub bytes: f64,
+    pub wall_s: f64,
+    pub ed_collisions: f64,
+    pub md_atom_steps: f64,
+    pub reference_atom_steps: f64,
+    /// Replicas run at the same time.
+    pub concurrent: usize,
+}
+
+/// Collisions per particle an ED run makes up to simulated time `t`
+/// (HCS: `(2D/λ) ln(1 + τ)`; elastic: `t / t_E(0)`).
+fn ed_collisions_per_particle(scene: &Scene, t: f64) -> f64 {
+    let te = scene.enskog_time0();
+    match scene.scaled_time(t) {
+        Some(tau) => 2.0 * scene.dim as f64 / theory::dissipation(scene.restitution) * (1.0 + tau).ln(),
+        None => t / te,
+    }
+}
+
+/// The estimate for the whole scene (every case and replica), with
+/// `threads` worker threads.
+pub fn estimate(scene: &Scene, threads: usize) -> Estimate {
+    let n = scene.particles as f64;
+    let concurrent = scene.replicas.min(threads.max(1));
+    let mut ed = 0.0;
+    let mut md = 0.0;
+    let mut reference = 0.0;
+    // Thermalization: once per replica.
+    ed += scene.replicas as f64 * scene.init.thermalize_collisions * n / 2.0;
+    for case in scene.cases() {
+        let s = &case.scene;
+        let reps = s.replicas as f64;
+        let t_stop = match s.stop_at() {
+            StopAt::Time(t) => Some(t),
+            StopAt::Collisions(_) => None,
+        };
+        for e in &s.engines {
+            match e {
+                EngineKind::Ed => {
+                    ed += reps
+                        * match s.stop_at() {
+                            StopAt::Collisions(c) => c as f64,
+                            StopAt::Time(t) => ed_collisions_per_particle(s, t) * n / 2.0,
+                        }
+                }
+                EngineKind::Md | EngineKind::Lammps | EngineKind::Liggghts => {
+                    let steps = match (t_stop, s.md_dt()) {
+                        (Some(t), Some(dt)) if dt > 0.0 => t / dt,
+                        _ => 0.0,
+                    };
+                    if *e == EngineKind::Md {
+                        md += reps * steps * n;
+                    } else {
+                        reference += reps * steps * n;
+                    }
+                }
+            }
+        }
+    }
+    let engines_bytes: f64 = scene
+        .engines
+        .iter()
+        .map(|e| match e {
+            EngineKind::Ed => ED_BYTES,
+            EngineKind::Md => MD_BYTES,
+            _ => 0.0,
+        })
+        .fold(0.0, f64::max);
+    let bytes = concurrent as f64 * n * (engines_bytes + STATE_BYTES);
+    let work_s = ed / ED_COLLISIONS_PER_S + md / MD_ATOM_STEPS_PER_S + reference / REFERENCE_ATOM_STEPS_PER_S;
+    Estimate {
+        bytes,
+        wall_s: work_s / concurrent as f64,
+        ed_collisions: ed,
+        md_atom_steps: md,
+        reference_atom_steps: reference,
+        concurrent,
+    }
+}
+
+/// Memory this machine can give now (`MemAvailable`), bytes.
+pub fn available_memory() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kib: f64 = s.lines().find(|l| l.starts_with("MemAvailable:"))?.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024.0)
+}
+
+/// Refuses a scene that would not fit (see the module notes).
+pub fn check(scene: &Scene, threads: usize) -> anyhow::Result<Estimate> {
+    let e = estimate(scene, threads);
+    let describe = |e: &Estimate| {
+        format!(
+            "{:.0} ED collisions, {:.3e} MD atom-steps, {:.3e} reference atom-steps, {} replica(s) at a time",
+            e.ed_collisions, e.md_atom_steps, e.reference_atom_steps, e.concurrent
+        )
+    };
+    if let Some(avail) = available_memory() {
+        if e.bytes > avail {
+            bail!(
+                "the run needs about {:.1} GB of memory ({} particles, {}) but this machine has {:.1} GB \
+                 available: lower `particles` or `replicas`",
+                e.bytes / 1e9,
+                scene.particles,
+                describe(&e),
+                avail / 1e9
+            );
+        }
+    }
+    if let Some(w) = scene.limits.wall_minutes {
+        if e.wall_s > WALL_FACTOR * w * 60.0 {
+            bail!(
+                "`limits.wall_minutes = {w}`: the run is estimated at {:.0} minutes ({}), more than {WALL_FACTOR} \
+                 times the budget: shorten the stop, lower particles or replicas, or raise the budget",
+                e.wall_s / 60.0,
+                describe(&e)
+            );
+        }
+    }
+    Ok(e)
+}
