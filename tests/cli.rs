@@ -287,15 +287,14 @@ fn runs_beyond_memory_or_budget_are_refused_up_front() {
     // 1.2e12 MD atom-steps (2D·τ·50/(λ τ_c(0)) steps), hours on any machine.
     let slow = "dim = 3\nparticles = 8000\nvolume_fraction = 0.25\nrestitution = 0.99\nengines = [\"ed\", \"md\"]\n\
                 [stop]\ntau = 100.0\n[md]\ntau_c0 = 0.01\n[limits]\nwall_minutes = 5\n";
-    for (name, text, want) in [("big", big, "GB of memory"), ("slow", slow, "`limits.wall_minutes = 5`")] {
+    for (name, text, want) in
+        [("big", big, "GB of memory"), ("slow", slow, "`limits.wall_minutes = 5`: the run is estimated at")]
+    {
         let scene = dir.path().join(format!("{name}.toml"));
         std::fs::write(&scene, text).unwrap();
         let o = hardsoft(dir.path(), &["run", scene.to_str().unwrap(), "--out", name]);
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(
-            !o.status.success() && err.contains(want) && err.contains("estimated") || err.contains("needs about"),
-            "{err}"
-        );
+        assert!(!o.status.success() && err.contains(want), "{name}: {err}");
         assert!(!dir.path().join(name).exists(), "{name}: nothing may be written");
     }
 }
