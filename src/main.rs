@@ -124,7 +124,9 @@ enum Command {
     /// against the other, with tolerances from statistics and measured
     /// theory error. Exit status 0 when every gate passes, 1 otherwise.
     Validate {
-        /// `ci` (under 10 minutes on 2 cores) or `full` (adds larger systems).
+        /// `ci` (under 10 minutes on 2 cores), `full` (adds larger systems) or
+        /// `stress` (the stability matrix of edge cases: each row must pass
+        /// with its measured error inside its bound, or refuse clearly).
         #[arg(long, default_value = "ci")]
         suite: String,
         /// Output folder: the gate runs, summary.json [default: runs/validate-<suite>].

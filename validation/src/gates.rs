@@ -17,6 +17,8 @@ use std::time::Instant;
 pub enum Suite {
     Ci,
     Full,
+    /// The stability matrix of edge cases ([`crate::stress`]).
+    Stress,
 }
 
 /// Deliberately wrong inputs, for the test that every gate can fail.
@@ -225,6 +227,9 @@ pub fn validate(
     reuse_from: Option<&Path>,
 ) -> anyhow::Result<Vec<GateResult>> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    if suite == Suite::Stress {
+        return Ok(crate::stress::run_suite());
+    }
     let reuse_from = reuse_from.map(|p| p.join("runs"));
     let mut runner = Runner { out: out.join("runs"), faults, reuse_from, done: HashMap::new() };
     let mut results = Vec::new();
@@ -538,6 +543,7 @@ pub fn parse_suite(s: &str) -> anyhow::Result<Suite> {
     match s {
         "ci" => Ok(Suite::Ci),
         "full" => Ok(Suite::Full),
-        _ => bail!("--suite {s}: must be `ci` or `full`"),
+        "stress" => Ok(Suite::Stress),
+        _ => bail!("--suite {s}: must be `ci`, `full` or `stress`"),
     }
 }

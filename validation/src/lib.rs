@@ -13,4 +13,5 @@ pub mod recorded;
 pub mod reference;
 pub mod run;
 pub mod scenes;
+pub mod stress;
 pub mod theory;
