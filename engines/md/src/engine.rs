@@ -26,6 +26,7 @@
 use crate::law::ContactLaw;
 use crate::neighbour::{find_pair, Builder, Pair};
 use hardsoft_core::{Engine, EngineError, PeriodicBox, Scene, State, Target, Vector};
+use rayon::prelude::*;
 
 /// Range of the adaptive Verlet skin, in units of σ.
 const MIN_SKIN: f64 = 0.02;
@@ -116,6 +117,12 @@ struct Tally {
     worst_pair: (u32, u32),
     /// First pair whose force is not finite.
     bad_force: Option<(u32, u32)>,
+}
+
+impl Default for Tally {
+    fn default() -> Self {
+        Tally::EMPTY
+    }
 }
 
 impl Tally {
@@ -253,6 +260,88 @@ fn search_contacts<const D: usize>(
     tally
 }
 
+/// Particles per block of the integration loops. Blocks only split
+/// per-particle work, so their size changes no result; they are large
+/// enough that a small system runs serially, without rayon's overhead.
+const PARTICLE_BLOCK: usize = 8192;
+
+/// Whether to run `blocks` blocks on the current rayon pool.
+fn parallel(blocks: usize) -> bool {
+    blocks > 1 && rayon::current_num_threads() > 1
+}
+
+/// What step 1 found: a particle beyond half the skin, a non-finite
+/// coordinate. Boolean flags combine the same in any grouping.
+#[derive(Clone, Copy, Debug, Default)]
+struct Flags {
+    far: bool,
+    bad: bool,
+}
+
+impl Flags {
+    fn or(self, o: Flags) -> Flags {
+        Flags { far: self.far | o.far, bad: self.bad | o.bad }
+    }
+}
+
+/// The drift of `initial_integrate` for one block, `x ← x + dt v` (v
+/// already kicked). A non-finite velocity makes the position non-finite
+/// too (dt > 0), and that makes the squared displacement non-finite: one
+/// test per particle. Flags instead of a running maximum or sum keep the
+/// loop free of a floating-point dependency chain.
+#[inline(always)]
+fn drift<const D: usize>(
+    x: &[Vector<D>],
+    v: &[Vector<D>],
+    xb: &[Vector<D>],
+    xn: &mut [Vector<D>],
+    dt: f64,
+    far_sq: f64,
+) -> Flags {
+    let (mut far, mut bad) = (false, false);
+    for i in 0..xn.len() {
+        let xh = x[i] + v[i] * dt;
+        xn[i] = xh;
+        let d = xh - xb[i];
+        let d2 = dot(&d, &d);
+        far |= d2 > far_sq;
+        bad |= !(d2 < f64::INFINITY);
+    }
+    Flags { far, bad }
+}
+
+/// The half kick `v ← v + dtfm·f` of `fix nve` for the particles of
+/// `contacts` (each once), logging the old velocities in `undo`. Returns
+/// whether a new velocity is not finite. `touching` is zero on entry and
+/// on return.
+fn kick<const D: usize>(
+    contacts: &[Contact<D>],
+    touching: &mut [u32],
+    v: &mut [Vector<D>],
+    f: &[Vector<D>],
+    dtfm: f64,
+    undo: &mut Vec<(u32, Vector<D>)>,
+) -> bool {
+    let mut bad = false;
+    for c in contacts {
+        for p in [c.i, c.j] {
+            let k = p as usize;
+            if touching[k] == 0 {
+                touching[k] = 1;
+                undo.push((p, v[k]));
+                let vk = v[k] + f[k] * dtfm;
+                bad |= !finite(&vk);
+                v[k] = vk;
+            }
+        }
+    }
+    for c in contacts {
+        touching[c.i as usize] = 0;
+        touching[c.j as usize] = 0;
+    }
+    bad
+}
+
 /// Soft frictionless spheres (3D) or disks (2D) with the linear
 /// spring-dashpot of [`ContactLaw`], integrated by velocity Verlet.
 pub struct MdEngine<const D: usize> {
@@ -276,8 +365,10 @@ pub struct MdEngine<const D: usize> {
     v: Vec<Vector<D>>,
     f: Vec<Vector<D>>,
     x_next: Vec<Vector<D>>,
-    v_next: Vec<Vector<D>>,
     f_next: Vec<Vector<D>>,
+    /// Velocities before the kicks of the step in progress (a step that
+    /// fails restores them).
+    undo: Vec<(u32, Vector<D>)>,
     /// Positions at the last list build.
     x_build: Vec<Vector<D>>,
 
@@ -287,6 +378,8 @@ pub struct MdEngine<const D: usize> {
     /// step in progress.
     contacts: Vec<Contact<D>>,
     contacts_next: Vec<Contact<D>>,
+    /// Per-block output of a parallel contact search.
+    block_contacts: Vec<(Vec<Contact<D>>, Tally)>,
     /// Contacts per particle, scratch (zero between steps).
     touching: Vec<u32>,
 
@@ -416,13 +509,14 @@ impl<const D: usize> MdEngine<D> {
             x_next: x.clone(),
             x,
             v: state.velocities.clone(),
-            v_next: state.velocities.clone(),
+            undo: Vec::new(),
             f: zeros.clone(),
             f_next: zeros,
             builder,
             pairs: Vec::new(),
             contacts: Vec::with_capacity(n / 4 + 16),
             contacts_next: Vec::with_capacity(n / 4 + 16),
+            block_contacts: Vec::new(),
             touching: vec![0; n],
             particle_collisions: vec![0; n],
             collisions: 0,
@@ -541,77 +635,101 @@ impl<const D: usize> MdEngine<D> {
     }
 
     fn try_step(&mut self) -> Result<(), String> {
-        let n = self.x.len();
-        let (dt, dtfm) = (self.dt, self.dtfm);
-        // 1. initial_integrate: v += dtfm·f; x += dtv·v. A non-finite
-        // velocity makes the position non-finite too (dt > 0), and that
-        // makes the sum of squared displacements non-finite: one test per
-        // step instead of one per component.
-        let mut max_disp_sq = 0.0f64;
-        let mut sum_disp_sq = 0.0f64;
-        {
-            let (x, v, f, xb) = (&self.x[..n], &self.v[..n], &self.f[..n], &self.x_build[..n]);
-            let (xn, vn) = (&mut self.x_next[..n], &mut self.v_next[..n]);
-            for i in 0..n {
-                let vh = v[i] + f[i] * dtfm;
-                let xh = x[i] + vh * dt;
-                vn[i] = vh;
-                xn[i] = xh;
-                let d = xh - xb[i];
-                let d2 = dot(&d, &d);
-                sum_disp_sq += d2;
-                if d2 > max_disp_sq {
-                    max_disp_sq = d2;
-                }
+        self.undo.clear();
+        let result = self.try_step_inner();
+        if result.is_err() {
+            // Back to the last good step: positions went to `x_next`, and
+            // every velocity that changed is in the log.
+            for &(p, v) in self.undo.iter().rev() {
+                self.v[p as usize] = v;
             }
         }
-        if !sum_disp_sq.is_finite() {
-            if let Some(i) = (0..n).find(|&i| !(finite(&self.x_next[i]) && finite(&self.v_next[i]))) {
-                return Err(self.diagnose_nonfinite(i, "position", &self.x_next[i], &self.v_next[i]));
+        result
+    }
+
+    fn try_step_inner(&mut self) -> Result<(), String> {
+        let n = self.x.len();
+        // 1. initial_integrate: v += dtfm·f; x += dtv·v. Only particles in
+        // contact at the last step feel a force; the others keep v (v +
+        // dtfm·0 = v, up to the sign of a zero component).
+        let dtfm = self.dtfm;
+        let bad_kick = kick(&self.contacts, &mut self.touching, &mut self.v, &self.f, dtfm, &mut self.undo);
+        let flags = self.initial_integrate(0.25 * self.skin * self.skin);
+        if flags.bad || bad_kick {
+            if let Some(i) = (0..n).find(|&i| !(finite(&self.x_next[i]) && finite(&self.v[i]))) {
+                return Err(self.diagnose_nonfinite(i, "position", &self.x_next[i], &self.v[i]));
             }
         }
         // 2. Rebuild when a particle may have crossed half the skin.
-        if max_disp_sq > 0.25 * self.skin * self.skin {
+        if flags.far {
             self.rebuild();
         }
         // 3. Forces from x(t+h) and v(t+h/2).
         let (tally, overlap_sq) = self.evaluate_forces(true);
         self.check_forces(&tally, true)?;
-        // 4. final_integrate: v += dtfm·f. Forces were checked finite, so
-        // only an overflow can make a velocity non-finite; the component
-        // sum catches it.
-        let mut sum = 0.0f64;
-        {
-            let (vn, f) = (&mut self.v_next[..n], &self.f_next[..n]);
-            for i in 0..n {
-                let v = vn[i] + f[i] * dtfm;
-                sum += v.sum();
-                vn[i] = v;
-            }
-        }
-        if !sum.is_finite() {
-            if let Some(i) = (0..n).find(|&i| !finite(&self.v_next[i])) {
-                return Err(self.diagnose_nonfinite(i, "velocity", &self.x_next[i], &self.v_next[i]));
+        // 4. final_integrate: v += dtfm·f, again only where a force acts.
+        // Forces were checked finite, so only an overflow can make a
+        // velocity non-finite.
+        if kick(&self.contacts_next, &mut self.touching, &mut self.v, &self.f_next, dtfm, &mut self.undo) {
+            if let Some(i) = (0..n).find(|&i| !finite(&self.v[i])) {
+                return Err(self.diagnose_nonfinite(i, "velocity", &self.x_next[i], &self.v[i]));
             }
         }
         std::mem::swap(&mut self.x, &mut self.x_next);
-        std::mem::swap(&mut self.v, &mut self.v_next);
         self.steps += 1;
         self.commit(&tally, overlap_sq);
         Ok(())
+    }
+
+    /// Step 1's drift into `x_next`, in blocks of particles (on the
+    /// current rayon pool when there are several).
+    fn initial_integrate(&mut self, far_sq: f64) -> Flags {
+        let n = self.x.len();
+        let dt = self.dt;
+        let (x, v, xb) = (&self.x[..n], &self.v[..n], &self.x_build[..n]);
+        let xn = &mut self.x_next[..n];
+        let b = PARTICLE_BLOCK;
+        if parallel(n.div_ceil(b)) {
+            xn.par_chunks_mut(b)
+                .enumerate()
+                .map(|(k, xn)| {
+                    let r = k * b..k * b + xn.len();
+                    drift(&x[r.clone()], &v[r.clone()], &xb[r], xn, dt, far_sq)
+                })
+                .reduce(Flags::default, Flags::or)
+        } else {
+            drift(x, v, xb, xn, dt, far_sq)
+        }
     }
 
     /// Wraps the new positions, builds the list, and renumbers the open
     /// contacts of the last step to the new list, so that a contact open
     /// across a rebuild is not counted twice.
     fn rebuild(&mut self) {
-        for x in &mut self.x_next {
-            *x = self.pbox.wrap(*x);
-        }
-        self.x_build.copy_from_slice(&self.x_next);
+        let pbox = self.pbox;
+        let b = PARTICLE_BLOCK;
+        let wrap = |xn: &mut [Vector<D>], xb: &mut [Vector<D>], vn: &[Vector<D>]| {
+            let mut v_max_sq = 0.0f64;
+            for ((xn, xb), v) in xn.iter_mut().zip(xb.iter_mut()).zip(vn) {
+                *xn = pbox.wrap(*xn);
+                *xb = *xn;
+                v_max_sq = v_max_sq.max(dot(v, v));
+            }
+            v_max_sq
+        };
+        let (xn, xb, vn) = (&mut self.x_next, &mut self.x_build, &self.v);
+        // A maximum is the same in any grouping.
+        let v_max_sq = if parallel(xn.len().div_ceil(b)) {
+            xn.par_chunks_mut(b)
+                .zip(xb.par_chunks_mut(b))
+                .zip(vn.par_chunks(b))
+                .map(|((xn, xb), vn)| wrap(xn, xb, vn))
+                .reduce(|| 0.0, f64::max)
+        } else {
+            wrap(xn, xb, vn)
+        };
         if self.adaptive_skin {
-            let v_max = self.v_next.iter().map(|v| dot(v, v)).fold(0.0, f64::max).sqrt();
-            let skin = optimal_skin::<D>(self.density, self.diameter, v_max, self.dt);
+            let skin = optimal_skin::<D>(self.density, self.diameter, v_max_sq.sqrt(), self.dt);
             self.builder.set_cutoff(self.diameter + skin);
             self.skin = self.builder.cutoff() - self.diameter;
         }
@@ -633,23 +751,43 @@ impl<const D: usize> MdEngine<D> {
         self.rebuilds += 1;
     }
 
-    /// Contacts and forces (`f_next`) from `x_next`, `v_next` (or from `x`,
-    /// `v` at the start).
+    /// Contacts and forces (`f_next`, all zero on entry) from `x_next`,
+    /// `v_next` (or from `x`, `v` at the start).
     fn evaluate_forces(&mut self, stepping: bool) -> (Tally, f64) {
-        let (x, v) = if stepping { (&self.x_next, &self.v_next) } else { (&self.x, &self.v) };
-        let tally = search_contacts(
-            &self.pair,
-            &self.builder.shifts,
-            &self.pairs,
-            x,
-            v,
-            &self.contacts,
-            &mut self.contacts_next,
-            PAIR_BLOCK,
-        );
+        let (x, v) = (if stepping { &self.x_next } else { &self.x }, &self.v);
+        let blocks = self.pairs.len().div_ceil(PAIR_BLOCK);
+        let tally = if parallel(blocks) {
+            // Each block into its own buffer, concatenated in block order:
+            // the same contact list as the serial search.
+            self.block_contacts.resize_with(blocks, Default::default);
+            let (pf, shifts, prev) = (&self.pair, &self.builder.shifts, &self.contacts);
+            self.block_contacts.par_iter_mut().zip(self.pairs.par_chunks(PAIR_BLOCK)).enumerate().for_each(
+                |(k, ((out, tally), chunk))| {
+                    out.clear();
+                    *tally = find_contacts(pf, shifts, chunk, k * PAIR_BLOCK, x, v, prev, out);
+                },
+            );
+            self.contacts_next.clear();
+            let mut tally = Tally::EMPTY;
+            for (out, t) in &self.block_contacts {
+                self.contacts_next.extend_from_slice(out);
+                tally.absorb(t);
+            }
+            tally
+        } else {
+            search_contacts(
+                &self.pair,
+                &self.builder.shifts,
+                &self.pairs,
+                x,
+                v,
+                &self.contacts,
+                &mut self.contacts_next,
+                PAIR_BLOCK,
+            )
+        };
         // Newton's third law and Σ δ², in contact order: the same sums for
         // any split of the contact search.
-        self.f_next.fill(Vector::<D>::zeros());
         let mut overlap_sq = 0.0;
         for c in &self.contacts_next {
             self.f_next[c.i as usize] += c.force;
@@ -664,6 +802,12 @@ impl<const D: usize> MdEngine<D> {
     fn commit(&mut self, t: &Tally, overlap_sq: f64) {
         std::mem::swap(&mut self.f, &mut self.f_next);
         std::mem::swap(&mut self.contacts, &mut self.contacts_next);
+        // The spare force buffer is zero except where the previous step's
+        // contacts acted: clear just those.
+        for c in &self.contacts_next {
+            self.f_next[c.i as usize] = Vector::<D>::zeros();
+            self.f_next[c.j as usize] = Vector::<D>::zeros();
+        }
         let mut multi = 0;
         for c in &self.contacts {
             for p in [c.i as usize, c.j as usize] {
@@ -685,7 +829,7 @@ impl<const D: usize> MdEngine<D> {
     }
 
     fn check_forces(&self, t: &Tally, stepping: bool) -> Result<(), String> {
-        let (x, v) = if stepping { (&self.x_next, &self.v_next) } else { (&self.x, &self.v) };
+        let (x, v) = (if stepping { &self.x_next } else { &self.x }, &self.v);
         if let Some((i, j)) = t.bad_force {
             let d = self.pbox.minimum_image(x[i as usize] - x[j as usize]);
             return Err(format!(
