@@ -14,6 +14,15 @@
 //! pair's shift stays valid between builds (as LAMMPS ghost atoms do).
 
 use hardsoft_core::Vector;
+use rayon::prelude::*;
+
+/// A candidate partner of one cell's particles: index, position with the
+/// image shift added, shift code.
+type Candidate<const D: usize> = (u32, Vector<D>, u8);
+
+/// Cells per block of the pair search; fixed, so that the list does not
+/// depend on the thread count (and large enough to pay for a task).
+const CELL_BLOCK: usize = 4096;
 
 /// Bits of the packed partner word that hold the index of `j`.
 const INDEX_BITS: u32 = 27;
@@ -64,11 +73,10 @@ pub(crate) struct Builder<const D: usize> {
     cell_start: Vec<u32>,
     cell_members: Vec<u32>,
     cursor: Vec<u32>,
-    /// Candidates of one cell: index, position with the image shift added,
-    /// shift code.
-    candidates: Vec<(u32, Vector<D>, u8)>,
-    /// Pairs in build order, before the sort by `i`.
-    unsorted: Vec<Pair>,
+    /// Per block of cells: the candidates of one cell (index, position with
+    /// the image shift added, shift code) and the block's pairs in build
+    /// order, before the sort by `i`.
+    blocks: Vec<(Vec<Candidate<D>>, Vec<Pair>)>,
     /// Row starts of the sorted list by `i`.
     pub row_start: Vec<u32>,
 }
@@ -121,8 +129,7 @@ impl<const D: usize> Builder<D> {
             cell_start: Vec::new(),
             cell_members: Vec::new(),
             cursor: Vec::new(),
-            candidates: Vec::new(),
-            unsorted: Vec::new(),
+            blocks: Vec::new(),
             row_start: Vec::new(),
         }
     }
@@ -152,21 +159,43 @@ impl<const D: usize> Builder<D> {
     }
 
     /// Builds the half list for `positions` (wrapped into `[0, L)`), sorted
-    /// by `i` (rows in `row_start`), each row in build order.
+    /// by `i` (rows in `row_start`), each row in build order. The pair
+    /// search runs over fixed blocks of cells (on the current rayon pool
+    /// when there are several), each into its own buffer; the sort reads
+    /// the buffers in block order, so the list is the same for any thread
+    /// count.
     pub fn build(&mut self, positions: &[Vector<D>], pairs: &mut Vec<Pair>) {
-        self.unsorted.clear();
+        let mut blocks = std::mem::take(&mut self.blocks);
         if self.ncell == 1 {
-            self.all_pairs(positions);
+            blocks.resize_with(1, Default::default);
+            blocks[0].1.clear();
+            self.all_pairs(positions, &mut blocks[0].1);
         } else {
             self.bin(positions);
-            self.cell_pairs(positions);
+            let ncells = self.ncell.pow(D as u32);
+            let nblocks = ncells.div_ceil(CELL_BLOCK);
+            blocks.resize_with(nblocks, Default::default);
+            let this = &*self;
+            let work = |k: usize, (cand, out): &mut (Vec<Candidate<D>>, Vec<Pair>)| {
+                out.clear();
+                this.cell_pairs(k * CELL_BLOCK..((k + 1) * CELL_BLOCK).min(ncells), positions, cand, out);
+            };
+            if nblocks > 1 && rayon::current_num_threads() > 1 {
+                blocks.par_iter_mut().enumerate().for_each(|(k, b)| work(k, b));
+            } else {
+                blocks.iter_mut().enumerate().for_each(|(k, b)| work(k, b));
+            }
         }
         // Counting sort by i (stable): rows in index order.
         let n = positions.len();
         self.row_start.clear();
         self.row_start.resize(n + 1, 0);
-        for p in &self.unsorted {
-            self.row_start[p.i as usize + 1] += 1;
+        let mut total = 0;
+        for (_, out) in &blocks {
+            total += out.len();
+            for p in out {
+                self.row_start[p.i as usize + 1] += 1;
+            }
         }
         for i in 0..n {
             self.row_start[i + 1] += self.row_start[i];
@@ -174,16 +203,19 @@ impl<const D: usize> Builder<D> {
         self.cursor.clear();
         self.cursor.extend_from_slice(&self.row_start[..n]);
         pairs.clear();
-        pairs.resize(self.unsorted.len(), Pair { i: 0, packed: 0 });
-        for p in &self.unsorted {
-            let slot = &mut self.cursor[p.i as usize];
-            pairs[*slot as usize] = *p;
-            *slot += 1;
+        pairs.resize(total, Pair { i: 0, packed: 0 });
+        for (_, out) in &blocks {
+            for p in out {
+                let slot = &mut self.cursor[p.i as usize];
+                pairs[*slot as usize] = *p;
+                *slot += 1;
+            }
         }
+        self.blocks = blocks;
     }
 
     /// Box narrower than three cells: every pair, minimum image.
-    fn all_pairs(&mut self, positions: &[Vector<D>]) {
+    fn all_pairs(&self, positions: &[Vector<D>], out: &mut Vec<Pair>) {
         let rc2 = self.cutoff * self.cutoff;
         let half = 0.5 * self.length;
         for (i, xi) in positions.iter().enumerate() {
@@ -198,7 +230,7 @@ impl<const D: usize> Builder<D> {
                 }
                 let d = *xi - (xj + self.shifts[code as usize]);
                 if d.norm_squared() < rc2 {
-                    self.unsorted.push(Pair::new(i as u32, j as u32, code));
+                    out.push(Pair::new(i as u32, j as u32, code));
                 }
             }
         }
@@ -230,16 +262,21 @@ impl<const D: usize> Builder<D> {
         }
     }
 
-    /// Half stencil: each cell against itself and its forward neighbours.
-    /// With at least 3 cells of side ≥ cutoff per axis, the image of a
-    /// neighbour cell follows from the boundary its offset crosses, and it
-    /// is the minimum image for every pair closer than the cutoff.
-    fn cell_pairs(&mut self, positions: &[Vector<D>]) {
+    /// Half stencil: each cell of `cells` against itself and its forward
+    /// neighbours, pairs appended to `out`. With at least 3 cells of side
+    /// ≥ cutoff per axis, the image of a neighbour cell follows from the
+    /// boundary its offset crosses, and it is the minimum image for every
+    /// pair closer than the cutoff.
+    fn cell_pairs(
+        &self,
+        cells: std::ops::Range<usize>,
+        positions: &[Vector<D>],
+        cand: &mut Vec<Candidate<D>>,
+        out: &mut Vec<Pair>,
+    ) {
         let rc2 = self.cutoff * self.cutoff;
         let nc = self.ncell as isize;
-        let ncells = self.ncell.pow(D as u32);
-        let mut cand = std::mem::take(&mut self.candidates);
-        for c in 0..ncells {
+        for c in cells {
             let own = &self.cell_members[self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
             if own.is_empty() {
                 continue;
@@ -279,21 +316,20 @@ impl<const D: usize> Builder<D> {
                 for &b in &own[ka + 1..] {
                     let d = xa - positions[b as usize];
                     if d.norm_squared() < rc2 {
-                        self.unsorted.push(Pair::new(a, b, zero_code::<D>()));
+                        out.push(Pair::new(a, b, zero_code::<D>()));
                     }
                 }
-                for &(b, xb, code) in &cand {
+                for &(b, xb, code) in cand.iter() {
                     let d = xa - xb;
                     if d.norm_squared() < rc2 {
                         // Store as (lower index, higher index): the image of
                         // the higher one relative to the lower.
                         let pair = if a < b { Pair::new(a, b, code) } else { Pair::new(b, a, opposite::<D>(code)) };
-                        self.unsorted.push(pair);
+                        out.push(pair);
                     }
                 }
             }
         }
-        self.candidates = cand;
     }
 }
 
