@@ -305,7 +305,7 @@ fn drift<const D: usize>(
         let d = xh - xb[i];
         let d2 = dot(&d, &d);
         far |= d2 > far_sq;
-        bad |= !(d2 < f64::INFINITY);
+        bad |= !d2.is_finite();
     }
     Flags { far, bad }
 }
@@ -344,6 +344,7 @@ fn kick<const D: usize>(
 
 /// Soft frictionless spheres (3D) or disks (2D) with the linear
 /// spring-dashpot of [`ContactLaw`], integrated by velocity Verlet.
+#[derive(Clone)]
 pub struct MdEngine<const D: usize> {
     config: MdConfig,
     law: ContactLaw,
@@ -612,6 +613,30 @@ impl<const D: usize> MdEngine<D> {
     /// Forces at the last good step (evaluated with the half-step velocities).
     pub fn forces(&self) -> &[Vector<D>] {
         &self.f
+    }
+
+    /// The contact search and force sum of a step at the current state,
+    /// discarded; returns the open contacts found. For the kernel
+    /// benchmarks (`benches/kernels.rs`); changes nothing the engine shows.
+    #[doc(hidden)]
+    pub fn kernel_forces(&mut self) -> usize {
+        self.evaluate_forces(false);
+        for c in &self.contacts_next {
+            self.f_next[c.i as usize] = Vector::<D>::zeros();
+            self.f_next[c.j as usize] = Vector::<D>::zeros();
+        }
+        self.contacts_next.len()
+    }
+
+    /// A list rebuild at the current positions (wrapped into the box, which
+    /// changes later steps by round-off only); returns the listed pairs.
+    /// For the kernel benchmarks (`benches/kernels.rs`).
+    #[doc(hidden)]
+    pub fn kernel_rebuild(&mut self) -> usize {
+        self.x_next.copy_from_slice(&self.x);
+        self.rebuild();
+        self.x.copy_from_slice(&self.x_next);
+        self.pairs.len()
     }
 
     /// One step; on a guard's error the engine keeps the last good step and
