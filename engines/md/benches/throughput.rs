@@ -59,16 +59,27 @@ fn main() {
             md.step().expect("step");
         }
         let secs = start.elapsed().as_secs_f64();
+        let hwm = vm_kib("VmHWM:").unwrap_or(0) * 1024;
         println!(
             "N = {n}, nu = {nu:.4}, tau_c0 = {tau_c0}, r = {restitution}, dt = t_c/50, {threads} thread(s): \
              {:.3e} atom-steps/s ({} steps in {secs:.3} s, {} rebuilds, {:.4} contacts per particle, skin now \
-             {:.3}, {} listed pairs)",
+             {:.3}, {} listed pairs); engine heap {:.1} bytes per particle, process peak RSS {:.1} bytes per \
+             particle",
             n as f64 * steps as f64 / secs,
             md.steps() - s0,
             md.neighbour_rebuilds() - r0,
             md.contacts_per_particle(),
             md.skin(),
-            md.listed_pairs()
+            md.listed_pairs(),
+            md.heap_bytes() as f64 / n as f64,
+            hwm as f64 / n as f64
         );
     });
+}
+
+/// A `/proc/self/status` field in KiB (Linux).
+fn vm_kib(field: &str) -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with(field))?;
+    line.split_whitespace().nth(1)?.parse().ok()
 }

@@ -615,6 +615,30 @@ impl<const D: usize> MdEngine<D> {
         &self.f
     }
 
+    /// Bytes the engine holds on the heap (the capacities of its buffers;
+    /// the small fixed-size parts left out).
+    pub fn heap_bytes(&self) -> usize {
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        let blocks: usize = self.block_contacts.iter().map(|(c, _)| b(c)).sum();
+        b(&self.x)
+            + b(&self.v)
+            + b(&self.f)
+            + b(&self.x_next)
+            + b(&self.f_next)
+            + b(&self.x_build)
+            + b(&self.undo)
+            + b(&self.pairs)
+            + b(&self.contacts)
+            + b(&self.contacts_next)
+            + b(&self.block_contacts)
+            + blocks
+            + b(&self.touching)
+            + b(&self.particle_collisions)
+            + self.builder.heap_bytes()
+    }
+
     /// The contact search and force sum of a step at the current state,
     /// discarded; returns the open contacts found. For the kernel
     /// benchmarks (`benches/kernels.rs`); changes nothing the engine shows.

@@ -134,6 +134,23 @@ impl<const D: usize> Builder<D> {
         }
     }
 
+    /// Bytes of the grid and the build's scratch space.
+    pub fn heap_bytes(&self) -> usize {
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        let blocks: usize = self.blocks.iter().map(|(c, p)| b(c) + b(p)).sum();
+        b(&self.forward)
+            + b(&self.shifts)
+            + b(&self.cell_of)
+            + b(&self.cell_start)
+            + b(&self.cell_members)
+            + b(&self.cursor)
+            + b(&self.blocks)
+            + blocks
+            + b(&self.row_start)
+    }
+
     pub fn cells_per_side(&self) -> usize {
         self.ncell
     }
