@@ -9,15 +9,27 @@
 //! 3. `F(t+h)` from the new positions and the *half-step* velocities,
 //! 4. `v ← v + (h/2m) F(t+h)` (`final_integrate`).
 //!
-//! Steps 1–4 write into spare buffers; only a step that passes every guard
-//! is committed (buffers swapped), so after an error the last good step is
-//! what the engine shows.
+//! Only particles in contact feel a force, so the kicks of steps 1 and 4
+//! touch just them (`v + (h/2m)·0 = v` for the rest); the drift and the
+//! displacement check are the only loops over all particles. Positions go
+//! to a spare buffer, kicked velocities are logged: only a step that passes
+//! every guard is committed (buffers swapped), a failed one is undone, so
+//! after an error the last good step is what the engine shows.
 //!
-//! Forces: a search over the half pair list (in blocks, ready to run on
-//! threads) collects the open contacts in pair order with their force; a
-//! serial pass then adds `+F` to `i` and `−F` to `j` in contact order.
-//! Contacts are few (0.01–0.3 per particle in the scenes of the paper), so
-//! the serial part is small, and every sum has one fixed order.
+//! Forces: a search over the half pair list collects the open contacts in
+//! pair order with their force; a serial pass then adds `+F` to `i` and
+//! `−F` to `j` in contact order. Contacts are few (0.01–0.3 per particle in
+//! the scenes of the paper), so the serial part is small, and every sum has
+//! one fixed order.
+//!
+//! Threads: the drift, the contact search and the list build run on the
+//! current rayon pool (the caller picks its size with
+//! `ThreadPoolBuilder::install`), over blocks of fixed size (particles,
+//! pairs, cells), each block into its own buffer, combined in block order;
+//! what is combined across blocks is either concatenated, a boolean, an
+//! integer or a maximum. The results are therefore bit-identical for any
+//! number of threads (`tests/threads.rs`). A system of one block per loop
+//! runs serially, without touching rayon.
 //!
 //! The Verlet skin adapts at each rebuild to the fastest particle (see
 //! [`optimal_skin`]); the grid keeps the cell size of the first skin, so a
