@@ -54,19 +54,22 @@ fn main() {
             md.advance(Target::Collisions(n as u64)).expect("warm-up");
         }
         let (s0, r0) = (md.steps(), md.neighbour_rebuilds());
-        let start = Instant::now();
+        let (start, cpu0) = (Instant::now(), cpu_seconds());
         for _ in 0..steps {
             md.step().expect("step");
         }
         let secs = start.elapsed().as_secs_f64();
+        let cpu = cpu_seconds().zip(cpu0).map(|(a, b)| a - b);
         let hwm = vm_kib("VmHWM:").unwrap_or(0) * 1024;
         println!(
             "N = {n}, nu = {nu:.4}, tau_c0 = {tau_c0}, r = {restitution}, dt = t_c/50, {threads} thread(s): \
-             {:.3e} atom-steps/s ({} steps in {secs:.3} s, {} rebuilds, {:.4} contacts per particle, skin now \
+             {:.3e} atom-steps/s, {} atom-steps per CPU second ({} steps in {secs:.3} s wall, {} s CPU, {} rebuilds, {:.4} contacts per particle, skin now \
              {:.3}, {} listed pairs); engine heap {:.1} bytes per particle, process peak RSS {:.1} bytes per \
              particle",
             n as f64 * steps as f64 / secs,
+            cpu.map_or("?".into(), |c| format!("{:.3e}", n as f64 * steps as f64 / c)),
             md.steps() - s0,
+            cpu.map_or("?".into(), |c| format!("{c:.2}")),
             md.neighbour_rebuilds() - r0,
             md.contacts_per_particle(),
             md.skin(),
@@ -82,4 +85,16 @@ fn vm_kib(field: &str) -> Option<u64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = status.lines().find(|l| l.starts_with(field))?;
     line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// CPU time of the process (all threads, user + system) from
+/// `/proc/self/stat`, in clock ticks of 1/100 s (Linux): on a loaded
+/// machine this is the fair measure of one thread's work.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name in parentheses; utime, stime are 14, 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
 }
