@@ -5,7 +5,7 @@
 //! list rebuild. `cargo bench -p hardsoft-md --bench kernels [-- FILTER]`;
 //! `HARDSOFT_BENCH_N` sets N (default 32768).
 
-use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use hardsoft_core::{lattice, theory, Engine, Target};
 use hardsoft_md::{MdConfig, MdEngine};
 
@@ -28,12 +28,10 @@ fn kernels(c: &mut Criterion) {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
         group.throughput(Throughput::Elements(n as u64));
         group.bench_function(format!("step/{threads}t"), |b| {
-            // A fresh copy per batch keeps the state from drifting far.
-            b.iter_batched_ref(
-                || base.clone(),
-                |md| pool.install(|| (0..10).for_each(|_| md.step().expect("step"))),
-                BatchSize::LargeInput,
-            )
+            // One engine that keeps stepping: list rebuilds come at their
+            // own rate (a copy per batch would replay the same rebuild).
+            let mut md = base.clone();
+            b.iter(|| pool.install(|| md.step().expect("step")))
         });
         group.bench_function(format!("forces/{threads}t"), |b| {
             let mut md = base.clone();

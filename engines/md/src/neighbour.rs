@@ -67,6 +67,8 @@ pub(crate) struct Builder<const D: usize> {
     ncell: usize,
     /// The 13 (3D) or 4 (2D) forward neighbour offsets of a half stencil.
     forward: Vec<[isize; D]>,
+    /// The same offsets as cell-index distances (for cells off the faces).
+    forward_delta: Vec<isize>,
     /// Shift vectors by code.
     pub shifts: Vec<Vector<D>>,
     cell_of: Vec<u32>,
@@ -104,7 +106,7 @@ impl<const D: usize> Builder<D> {
         }
         // Forward half of the 3^D offsets: those whose first non-zero
         // component (from the last axis) is positive.
-        let forward = hardsoft_core::state::neighbour_offsets::<D>(3)
+        let forward: Vec<[isize; D]> = hardsoft_core::state::neighbour_offsets::<D>(3)
             .into_iter()
             .filter(|off| off.iter().rev().find(|&&o| o != 0).is_some_and(|&o| o > 0))
             .collect();
@@ -118,12 +120,17 @@ impl<const D: usize> Builder<D> {
                 })
             })
             .collect();
+        let forward_delta = forward
+            .iter()
+            .map(|off: &[isize; D]| (0..D).rev().fold(0, |acc, k| acc * ncell as isize + off[k]))
+            .collect();
         Self {
             length,
             cutoff,
             grid_cutoff: cutoff,
             ncell,
             forward,
+            forward_delta,
             shifts,
             cell_of: Vec::new(),
             cell_start: Vec::new(),
@@ -141,6 +148,7 @@ impl<const D: usize> Builder<D> {
         }
         let blocks: usize = self.blocks.iter().map(|(c, p)| b(c) + b(p)).sum();
         b(&self.forward)
+            + b(&self.forward_delta)
             + b(&self.shifts)
             + b(&self.cell_of)
             + b(&self.cell_start)
@@ -305,27 +313,17 @@ impl<const D: usize> Builder<D> {
                 k
             });
             cand.clear();
-            for off in &self.forward {
-                let mut code = 0u8;
-                let mut pow = 1u8;
-                let nb: [usize; D] = std::array::from_fn(|k| {
-                    let q = cc[k] + off[k];
-                    // Wrapping below 0 means the neighbour's image is at −L.
-                    let (q, digit) = if q < 0 {
-                        (q + nc, 0)
-                    } else if q >= nc {
-                        (q - nc, 2)
-                    } else {
-                        (q, 1)
-                    };
-                    code += digit * pow;
-                    pow *= 3;
-                    q as usize
-                });
-                let nbc = self.cell_index(&nb);
-                let shift = self.shifts[code as usize];
-                let members = &self.cell_members[self.cell_start[nbc] as usize..self.cell_start[nbc + 1] as usize];
-                cand.extend(members.iter().map(|&b| (b, positions[b as usize] + shift, code)));
+            // Away from the faces no offset wraps: neighbour cells are at
+            // fixed index distances, with the zero shift (the same
+            // candidates, in the same order, as the general path).
+            if cc.iter().all(|&k| k >= 1 && k + 1 < nc) {
+                for &d in &self.forward_delta {
+                    let nbc = (c as isize + d) as usize;
+                    let members = &self.cell_members[self.cell_start[nbc] as usize..self.cell_start[nbc + 1] as usize];
+                    cand.extend(members.iter().map(|&b| (b, positions[b as usize], zero_code::<D>())));
+                }
+            } else {
+                self.wrapped_candidates(&cc, positions, cand);
             }
             for (ka, &a) in own.iter().enumerate() {
                 let xa = positions[a as usize];
@@ -346,6 +344,34 @@ impl<const D: usize> Builder<D> {
                     }
                 }
             }
+        }
+    }
+
+    /// Candidates of cell `cc` on a face of the grid: each forward
+    /// neighbour's members with the image shift its offset crosses.
+    fn wrapped_candidates(&self, cc: &[isize; D], positions: &[Vector<D>], cand: &mut Vec<Candidate<D>>) {
+        let nc = self.ncell as isize;
+        for off in &self.forward {
+            let mut code = 0u8;
+            let mut pow = 1u8;
+            let nb: [usize; D] = std::array::from_fn(|k| {
+                let q = cc[k] + off[k];
+                // Wrapping below 0 means the neighbour's image is at −L.
+                let (q, digit) = if q < 0 {
+                    (q + nc, 0)
+                } else if q >= nc {
+                    (q - nc, 2)
+                } else {
+                    (q, 1)
+                };
+                code += digit * pow;
+                pow *= 3;
+                q as usize
+            });
+            let nbc = self.cell_index(&nb);
+            let shift = self.shifts[code as usize];
+            let members = &self.cell_members[self.cell_start[nbc] as usize..self.cell_start[nbc + 1] as usize];
+            cand.extend(members.iter().map(|&b| (b, positions[b as usize] + shift, code)));
         }
     }
 }
