@@ -14,6 +14,15 @@
 //! pair's shift stays valid between builds (as LAMMPS ghost atoms do).
 
 use hardsoft_core::Vector;
+use rayon::prelude::*;
+
+/// A candidate partner of one cell's particles: index, position with the
+/// image shift added, shift code.
+type Candidate<const D: usize> = (u32, Vector<D>, u8);
+
+/// Cells per block of the pair search; fixed, so that the list does not
+/// depend on the thread count (and large enough to pay for a task).
+const CELL_BLOCK: usize = 4096;
 
 /// Bits of the packed partner word that hold the index of `j`.
 const INDEX_BITS: u32 = 27;
@@ -58,17 +67,18 @@ pub(crate) struct Builder<const D: usize> {
     ncell: usize,
     /// The 13 (3D) or 4 (2D) forward neighbour offsets of a half stencil.
     forward: Vec<[isize; D]>,
+    /// The same offsets as cell-index distances (for cells off the faces).
+    forward_delta: Vec<isize>,
     /// Shift vectors by code.
     pub shifts: Vec<Vector<D>>,
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
     cell_members: Vec<u32>,
     cursor: Vec<u32>,
-    /// Candidates of one cell: index, position with the image shift added,
-    /// shift code.
-    candidates: Vec<(u32, Vector<D>, u8)>,
-    /// Pairs in build order, before the sort by `i`.
-    unsorted: Vec<Pair>,
+    /// Per block of cells: the candidates of one cell (index, position with
+    /// the image shift added, shift code) and the block's pairs in build
+    /// order, before the sort by `i`.
+    blocks: Vec<(Vec<Candidate<D>>, Vec<Pair>)>,
     /// Row starts of the sorted list by `i`.
     pub row_start: Vec<u32>,
 }
@@ -96,7 +106,7 @@ impl<const D: usize> Builder<D> {
         }
         // Forward half of the 3^D offsets: those whose first non-zero
         // component (from the last axis) is positive.
-        let forward = hardsoft_core::state::neighbour_offsets::<D>(3)
+        let forward: Vec<[isize; D]> = hardsoft_core::state::neighbour_offsets::<D>(3)
             .into_iter()
             .filter(|off| off.iter().rev().find(|&&o| o != 0).is_some_and(|&o| o > 0))
             .collect();
@@ -110,21 +120,43 @@ impl<const D: usize> Builder<D> {
                 })
             })
             .collect();
+        let forward_delta = forward
+            .iter()
+            .map(|off: &[isize; D]| (0..D).rev().fold(0, |acc, k| acc * ncell as isize + off[k]))
+            .collect();
         Self {
             length,
             cutoff,
             grid_cutoff: cutoff,
             ncell,
             forward,
+            forward_delta,
             shifts,
             cell_of: Vec::new(),
             cell_start: Vec::new(),
             cell_members: Vec::new(),
             cursor: Vec::new(),
-            candidates: Vec::new(),
-            unsorted: Vec::new(),
+            blocks: Vec::new(),
             row_start: Vec::new(),
         }
+    }
+
+    /// Bytes of the grid and the build's scratch space.
+    pub fn heap_bytes(&self) -> usize {
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        let blocks: usize = self.blocks.iter().map(|(c, p)| b(c) + b(p)).sum();
+        b(&self.forward)
+            + b(&self.forward_delta)
+            + b(&self.shifts)
+            + b(&self.cell_of)
+            + b(&self.cell_start)
+            + b(&self.cell_members)
+            + b(&self.cursor)
+            + b(&self.blocks)
+            + blocks
+            + b(&self.row_start)
     }
 
     pub fn cells_per_side(&self) -> usize {
@@ -152,21 +184,43 @@ impl<const D: usize> Builder<D> {
     }
 
     /// Builds the half list for `positions` (wrapped into `[0, L)`), sorted
-    /// by `i` (rows in `row_start`), each row in build order.
+    /// by `i` (rows in `row_start`), each row in build order. The pair
+    /// search runs over fixed blocks of cells (on the current rayon pool
+    /// when there are several), each into its own buffer; the sort reads
+    /// the buffers in block order, so the list is the same for any thread
+    /// count.
     pub fn build(&mut self, positions: &[Vector<D>], pairs: &mut Vec<Pair>) {
-        self.unsorted.clear();
+        let mut blocks = std::mem::take(&mut self.blocks);
         if self.ncell == 1 {
-            self.all_pairs(positions);
+            blocks.resize_with(1, Default::default);
+            blocks[0].1.clear();
+            self.all_pairs(positions, &mut blocks[0].1);
         } else {
             self.bin(positions);
-            self.cell_pairs(positions);
+            let ncells = self.ncell.pow(D as u32);
+            let nblocks = ncells.div_ceil(CELL_BLOCK);
+            blocks.resize_with(nblocks, Default::default);
+            let this = &*self;
+            let work = |k: usize, (cand, out): &mut (Vec<Candidate<D>>, Vec<Pair>)| {
+                out.clear();
+                this.cell_pairs(k * CELL_BLOCK..((k + 1) * CELL_BLOCK).min(ncells), positions, cand, out);
+            };
+            if nblocks > 1 && rayon::current_num_threads() > 1 {
+                blocks.par_iter_mut().enumerate().for_each(|(k, b)| work(k, b));
+            } else {
+                blocks.iter_mut().enumerate().for_each(|(k, b)| work(k, b));
+            }
         }
         // Counting sort by i (stable): rows in index order.
         let n = positions.len();
         self.row_start.clear();
         self.row_start.resize(n + 1, 0);
-        for p in &self.unsorted {
-            self.row_start[p.i as usize + 1] += 1;
+        let mut total = 0;
+        for (_, out) in &blocks {
+            total += out.len();
+            for p in out {
+                self.row_start[p.i as usize + 1] += 1;
+            }
         }
         for i in 0..n {
             self.row_start[i + 1] += self.row_start[i];
@@ -174,16 +228,19 @@ impl<const D: usize> Builder<D> {
         self.cursor.clear();
         self.cursor.extend_from_slice(&self.row_start[..n]);
         pairs.clear();
-        pairs.resize(self.unsorted.len(), Pair { i: 0, packed: 0 });
-        for p in &self.unsorted {
-            let slot = &mut self.cursor[p.i as usize];
-            pairs[*slot as usize] = *p;
-            *slot += 1;
+        pairs.resize(total, Pair { i: 0, packed: 0 });
+        for (_, out) in &blocks {
+            for p in out {
+                let slot = &mut self.cursor[p.i as usize];
+                pairs[*slot as usize] = *p;
+                *slot += 1;
+            }
         }
+        self.blocks = blocks;
     }
 
     /// Box narrower than three cells: every pair, minimum image.
-    fn all_pairs(&mut self, positions: &[Vector<D>]) {
+    fn all_pairs(&self, positions: &[Vector<D>], out: &mut Vec<Pair>) {
         let rc2 = self.cutoff * self.cutoff;
         let half = 0.5 * self.length;
         for (i, xi) in positions.iter().enumerate() {
@@ -198,7 +255,7 @@ impl<const D: usize> Builder<D> {
                 }
                 let d = *xi - (xj + self.shifts[code as usize]);
                 if d.norm_squared() < rc2 {
-                    self.unsorted.push(Pair::new(i as u32, j as u32, code));
+                    out.push(Pair::new(i as u32, j as u32, code));
                 }
             }
         }
@@ -230,16 +287,21 @@ impl<const D: usize> Builder<D> {
         }
     }
 
-    /// Half stencil: each cell against itself and its forward neighbours.
-    /// With at least 3 cells of side ≥ cutoff per axis, the image of a
-    /// neighbour cell follows from the boundary its offset crosses, and it
-    /// is the minimum image for every pair closer than the cutoff.
-    fn cell_pairs(&mut self, positions: &[Vector<D>]) {
+    /// Half stencil: each cell of `cells` against itself and its forward
+    /// neighbours, pairs appended to `out`. With at least 3 cells of side
+    /// ≥ cutoff per axis, the image of a neighbour cell follows from the
+    /// boundary its offset crosses, and it is the minimum image for every
+    /// pair closer than the cutoff.
+    fn cell_pairs(
+        &self,
+        cells: std::ops::Range<usize>,
+        positions: &[Vector<D>],
+        cand: &mut Vec<Candidate<D>>,
+        out: &mut Vec<Pair>,
+    ) {
         let rc2 = self.cutoff * self.cutoff;
         let nc = self.ncell as isize;
-        let ncells = self.ncell.pow(D as u32);
-        let mut cand = std::mem::take(&mut self.candidates);
-        for c in 0..ncells {
+        for c in cells {
             let own = &self.cell_members[self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
             if own.is_empty() {
                 continue;
@@ -251,27 +313,17 @@ impl<const D: usize> Builder<D> {
                 k
             });
             cand.clear();
-            for off in &self.forward {
-                let mut code = 0u8;
-                let mut pow = 1u8;
-                let nb: [usize; D] = std::array::from_fn(|k| {
-                    let q = cc[k] + off[k];
-                    // Wrapping below 0 means the neighbour's image is at −L.
-                    let (q, digit) = if q < 0 {
-                        (q + nc, 0)
-                    } else if q >= nc {
-                        (q - nc, 2)
-                    } else {
-                        (q, 1)
-                    };
-                    code += digit * pow;
-                    pow *= 3;
-                    q as usize
-                });
-                let nbc = self.cell_index(&nb);
-                let shift = self.shifts[code as usize];
-                let members = &self.cell_members[self.cell_start[nbc] as usize..self.cell_start[nbc + 1] as usize];
-                cand.extend(members.iter().map(|&b| (b, positions[b as usize] + shift, code)));
+            // Away from the faces no offset wraps: neighbour cells are at
+            // fixed index distances, with the zero shift (the same
+            // candidates, in the same order, as the general path).
+            if cc.iter().all(|&k| k >= 1 && k + 1 < nc) {
+                for &d in &self.forward_delta {
+                    let nbc = (c as isize + d) as usize;
+                    let members = &self.cell_members[self.cell_start[nbc] as usize..self.cell_start[nbc + 1] as usize];
+                    cand.extend(members.iter().map(|&b| (b, positions[b as usize], zero_code::<D>())));
+                }
+            } else {
+                self.wrapped_candidates(&cc, positions, cand);
             }
             for (ka, &a) in own.iter().enumerate() {
                 let xa = positions[a as usize];
@@ -279,21 +331,48 @@ impl<const D: usize> Builder<D> {
                 for &b in &own[ka + 1..] {
                     let d = xa - positions[b as usize];
                     if d.norm_squared() < rc2 {
-                        self.unsorted.push(Pair::new(a, b, zero_code::<D>()));
+                        out.push(Pair::new(a, b, zero_code::<D>()));
                     }
                 }
-                for &(b, xb, code) in &cand {
+                for &(b, xb, code) in cand.iter() {
                     let d = xa - xb;
                     if d.norm_squared() < rc2 {
                         // Store as (lower index, higher index): the image of
                         // the higher one relative to the lower.
                         let pair = if a < b { Pair::new(a, b, code) } else { Pair::new(b, a, opposite::<D>(code)) };
-                        self.unsorted.push(pair);
+                        out.push(pair);
                     }
                 }
             }
         }
-        self.candidates = cand;
+    }
+
+    /// Candidates of cell `cc` on a face of the grid: each forward
+    /// neighbour's members with the image shift its offset crosses.
+    fn wrapped_candidates(&self, cc: &[isize; D], positions: &[Vector<D>], cand: &mut Vec<Candidate<D>>) {
+        let nc = self.ncell as isize;
+        for off in &self.forward {
+            let mut code = 0u8;
+            let mut pow = 1u8;
+            let nb: [usize; D] = std::array::from_fn(|k| {
+                let q = cc[k] + off[k];
+                // Wrapping below 0 means the neighbour's image is at −L.
+                let (q, digit) = if q < 0 {
+                    (q + nc, 0)
+                } else if q >= nc {
+                    (q - nc, 2)
+                } else {
+                    (q, 1)
+                };
+                code += digit * pow;
+                pow *= 3;
+                q as usize
+            });
+            let nbc = self.cell_index(&nb);
+            let shift = self.shifts[code as usize];
+            let members = &self.cell_members[self.cell_start[nbc] as usize..self.cell_start[nbc + 1] as usize];
+            cand.extend(members.iter().map(|&b| (b, positions[b as usize] + shift, code)));
+        }
     }
 }
 
