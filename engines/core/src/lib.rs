@@ -5,12 +5,14 @@
 //! an [`engine::Engine`] → time series. Engines depend on this crate, never
 //! on each other, and never on validation or plotting.
 
+pub mod clusters;
 pub mod engine;
 pub mod geometry;
 pub mod lattice;
 pub mod scene;
 pub mod state;
 pub mod theory;
+pub mod xyz;
 
 /// A `D`-dimensional vector of `f64`; `D ∈ {2, 3}`.
 pub type Vector<const D: usize> = nalgebra::SVector<f64, D>;
