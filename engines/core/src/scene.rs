@@ -199,6 +199,26 @@ pub struct Observe {
     /// column `pressure`.
     #[serde(default)]
     pub pressure: bool,
+    /// Cluster analysis of Sec. 3.3 on the sampling grid (`clusters.csv`).
+    #[serde(default)]
+    pub clusters: bool,
+    /// The seed's `s`: particles whose surfaces are closer than `s σ` share
+    /// a cluster (default 0.1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cluster_gap: Option<f64>,
+}
+
+/// Default of `observe.cluster_gap`, the seed's `s = 0.1`.
+pub const DEFAULT_CLUSTER_GAP: f64 = 0.1;
+
+/// Most snapshot times a scene may ask for.
+pub const MAX_SNAPSHOTS: usize = 100;
+
+impl Observe {
+    /// `s` of the cluster definition.
+    pub fn cluster_gap(&self) -> f64 {
+        self.cluster_gap.unwrap_or(DEFAULT_CLUSTER_GAP)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -300,6 +320,14 @@ pub struct Output {
     /// `1 + collisions per particle` for a collision stop); `linear`.
     #[serde(default = "default_spacing")]
     pub spacing: Spacing,
+    /// Scaled times τ of snapshots (`snapshots/tau_<τ>.xyz`, and a PNG in
+    /// 2D); each is a sampling time, so clusters are sampled there too.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub snapshots: Vec<f64>,
+    /// A zoomed PNG of each snapshot: `[x0, y0, side]`, fractions of the
+    /// box side (the square `[x0, x0 + side] × [y0, y0 + side]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub snapshot_zoom: Option<Vec<f64>>,
 }
 fn default_samples() -> usize {
     200
@@ -309,7 +337,7 @@ fn default_spacing() -> Spacing {
 }
 impl Default for Output {
     fn default() -> Self {
-        Self { samples: default_samples(), spacing: default_spacing() }
+        Self { samples: default_samples(), spacing: default_spacing(), snapshots: Vec::new(), snapshot_zoom: None }
     }
 }
 
@@ -453,6 +481,7 @@ impl Scene {
         self.validate_ed()?;
         self.validate_md()?;
         self.validate_references()?;
+        self.validate_clusters_and_snapshots()?;
         if self.output.samples < 2 || self.output.samples > 1_000_000 {
             return Err(invalid(
                 "output.samples",
@@ -667,6 +696,93 @@ impl Scene {
                     c,
                     "cannot be used with the \"lammps\" or \"liggghts\" engines (they do not count collisions): stop by `tau` or `time`",
                 ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_clusters_and_snapshots(&self) -> Result<(), SceneError> {
+        let o = &self.observe;
+        let own_engine = self.has_engine(EngineKind::Ed) || self.has_engine(EngineKind::Md);
+        if let Some(s) = o.cluster_gap {
+            if !s.is_finite() || s <= 0.0 || s > 1.0 {
+                return Err(invalid(
+                    "observe.cluster_gap",
+                    s,
+                    "must lie in (0, 1] (the gap between surfaces below which two particles share a cluster, in units of σ; the seed uses 0.1)",
+                ));
+            }
+            if !o.clusters {
+                return Err(invalid("observe.cluster_gap", s, "has no effect without `observe.clusters = true`"));
+            }
+        }
+        if o.clusters && !own_engine {
+            return Err(invalid(
+                "observe.clusters",
+                true,
+                "needs the \"ed\" or \"md\" engine (the reference codes' particle states are not read back)",
+            ));
+        }
+        let snaps = &self.output.snapshots;
+        if let Some(z) = &self.output.snapshot_zoom {
+            let ok = z.len() == 3
+                && z.iter().all(|x| x.is_finite())
+                && (0.0..1.0).contains(&z[0])
+                && (0.0..1.0).contains(&z[1])
+                && z[2] > 0.0
+                && z[2] <= 1.0;
+            if !ok {
+                return Err(invalid(
+                    "output.snapshot_zoom",
+                    format!("{z:?}"),
+                    "must be [x0, y0, side]: fractions of the box side with 0 ≤ x0, y0 < 1 and 0 < side ≤ 1",
+                ));
+            }
+            if snaps.is_empty() {
+                return Err(invalid(
+                    "output.snapshot_zoom",
+                    format!("{z:?}"),
+                    "has no effect without `output.snapshots`",
+                ));
+            }
+        }
+        if snaps.is_empty() {
+            return Ok(());
+        }
+        let list = format!("{snaps:?}");
+        if snaps.len() > MAX_SNAPSHOTS {
+            return Err(invalid(
+                "output.snapshots",
+                format!("[{} values]", snaps.len()),
+                format!("may hold at most {MAX_SNAPSHOTS} times"),
+            ));
+        }
+        if !own_engine {
+            return Err(invalid("output.snapshots", &list, "needs the \"ed\" or \"md\" engine"));
+        }
+        if self.restitution == 1.0 {
+            return Err(invalid("output.snapshots", &list, "are scaled times τ, not defined for restitution = 1"));
+        }
+        let tau_stop = match self.stop_at() {
+            StopAt::Time(t) => self.scaled_time(t).unwrap_or(f64::NAN),
+            StopAt::Collisions(_) => {
+                return Err(invalid(
+                    "output.snapshots",
+                    &list,
+                    "are scaled times τ: stop by `tau` or `time`, not `collisions`",
+                ))
+            }
+        };
+        for (k, &tau) in snaps.iter().enumerate() {
+            if !tau.is_finite() || tau < 0.0 || tau > tau_stop * (1.0 + 1e-12) {
+                return Err(invalid(
+                    "output.snapshots",
+                    &list,
+                    format!("must be τ values in [0, {tau_stop}] (the stop), not {tau}"),
+                ));
+            }
+            if k > 0 && tau <= snaps[k - 1] {
+                return Err(invalid("output.snapshots", &list, "must be increasing, each τ once"));
             }
         }
         Ok(())

@@ -37,6 +37,17 @@ fn table() -> Vec<(&'static str, String, Vec<&'static str>)> {
         ("unknown lammps pair style", format!("{BASE}{stop}[lammps]\npair_style = \"lj/cut\"\n"), vec!["`lammps.pair_style = \"lj/cut\"`", "gran/hooke"]),
         ("zero mpi ranks", format!("{BASE}{stop}[liggghts]\nmpi_ranks = 0\n"), vec!["`liggghts.mpi_ranks = 0`", "[1, 4096]"]),
         ("references with a collision stop", format!("{BASE}engines = [\"lammps\"]\n[stop]\ncollisions = 10\n[md]\ntau_c0 = 0.01\n"), vec!["`stop.collisions = 10`", "do not count collisions"]),
+        ("cluster gap above 1", format!("{BASE}{stop}[observe]\nclusters = true\ncluster_gap = 1.5\n"), vec!["`observe.cluster_gap = 1.5`", "(0, 1]", "units of σ"]),
+        ("cluster gap zero", format!("{BASE}{stop}[observe]\nclusters = true\ncluster_gap = 0\n"), vec!["`observe.cluster_gap = 0`", "(0, 1]"]),
+        ("cluster gap without clusters", format!("{BASE}{stop}[observe]\ncluster_gap = 0.2\n"), vec!["`observe.cluster_gap = 0.2`", "no effect without `observe.clusters = true`"]),
+        ("clusters with a reference engine only", format!("{BASE}engines = [\"lammps\"]\n{stop}[md]\ntau_c0 = 0.01\n[observe]\nclusters = true\n"), vec!["`observe.clusters = true`", "\"ed\" or \"md\""]),
+        ("snapshot after the stop", format!("{BASE}{stop}[output]\nsnapshots = [5.0, 20.0]\n"), vec!["`output.snapshots = [5.0, 20.0]`", "[0, 10]", "not 20"]),
+        ("negative snapshot", format!("{BASE}{stop}[output]\nsnapshots = [-1.0]\n"), vec!["`output.snapshots = [-1.0]`", "not -1"]),
+        ("snapshots out of order", format!("{BASE}{stop}[output]\nsnapshots = [5.0, 2.0]\n"), vec!["`output.snapshots = [5.0, 2.0]`", "increasing"]),
+        ("snapshots with a collision stop", format!("{BASE}[stop]\ncollisions = 10\n[output]\nsnapshots = [1.0]\n"), vec!["`output.snapshots = [1.0]`", "not `collisions`"]),
+        ("snapshots with r = 1", "dim = 3\nparticles = 1000\nvolume_fraction = 0.25\nrestitution = 1.0\n[stop]\ntime = 5.0\n[output]\nsnapshots = [1.0]\n".to_string(), vec!["`output.snapshots = [1.0]`", "restitution = 1"]),
+        ("zoom of two numbers", format!("{BASE}{stop}[output]\nsnapshots = [1.0]\nsnapshot_zoom = [0.5, 0.5]\n"), vec!["`output.snapshot_zoom = [0.5, 0.5]`", "[x0, y0, side]"]),
+        ("zoom without snapshots", format!("{BASE}{stop}[output]\nsnapshot_zoom = [0.5, 0.0, 0.5]\n"), vec!["`output.snapshot_zoom = [0.5, 0.0, 0.5]`", "no effect without `output.snapshots`"]),
         ("negative temperature", format!("{BASE}temperature = -1.0\n{stop}"), vec!["`temperature = -1`", "positive"]),
     ]
 }
