@@ -3,10 +3,12 @@
 //! reports. Reaches the engines only through their public run/observe
 //! interface.
 
+pub mod clusters;
 pub mod gates;
 pub mod md;
 pub mod output;
 pub mod reference;
 pub mod run;
 pub mod scenes;
+pub mod snapshot;
 pub mod theory;

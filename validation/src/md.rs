@@ -4,6 +4,7 @@
 
 use crate::output::num;
 use crate::run::{final_values, progress_bar, sample_series, EngineRun, Grid};
+use hardsoft_core::scene::EngineKind;
 use hardsoft_core::{Engine, Scene, State};
 use hardsoft_md::{effective_contact, MdConfig, MdEngine};
 use serde_json::json;
@@ -16,12 +17,18 @@ pub fn run_md<const D: usize>(scene: &Scene, state: &State<D>, grid: &Grid, out:
     let law = *md.contact_law();
     let pb = progress_bar(progress, scene.output.samples as u64, "md");
     let t0 = Instant::now();
+    let mut spatial = crate::clusters::SpatialObserver::new(scene, grid, out, EngineKind::Md);
     let (table, error) = sample_series::<D, _>(
         &mut md,
         scene,
         grid,
         &["contacts_per_particle", "multi_contact_fraction", "max_overlap"],
-        |md| vec![num(md.contacts_per_particle()), num(md.multi_contact_fraction()), num(md.take_max_overlap())],
+        |md| {
+            if let Some(o) = spatial.as_mut() {
+                o.observe::<D, _>(md, scene);
+            }
+            vec![num(md.contacts_per_particle()), num(md.multi_contact_fraction()), num(md.take_max_overlap())]
+        },
         &pb,
     );
     let wall = t0.elapsed().as_secs_f64();
@@ -44,6 +51,9 @@ pub fn run_md<const D: usize>(scene: &Scene, state: &State<D>, grid: &Grid, out:
         "max_overlap": md.max_overlap_run(),
         "stability_limit_dt": law.stability_limit(),
     });
+    if let Some(o) = spatial {
+        summary["spatial"] = o.finish()?;
+    }
     if law.clamp() {
         // The clamp changes the outcome of a contact: report what it gives.
         let sweep = effective_contact::<D>(&law, md.dt(), scene.diameter)?;

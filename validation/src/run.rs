@@ -153,7 +153,7 @@ pub fn sampling_grid(scene: &Scene) -> Grid {
                 .collect();
             g[0] = 0.0;
             g[s - 1] = t_stop;
-            Grid::Times(g)
+            crate::clusters::with_snapshot_times(scene, Grid::Times(g))
         }
         StopAt::Collisions(c_stop) => {
             let n = scene.particles as f64;
@@ -274,6 +274,9 @@ fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyh
                 let tables: Vec<&Table> = per.iter().map(|o| &o.table).collect();
                 let mean = mean_table(&tables)?;
                 mean.write(&case_dir.join(format!("{}.csv", kind.name())))?;
+                if crate::clusters::observed_engine(&case.scene) == Some(*kind) {
+                    crate::clusters::write_replica_mean(&case_dir, m)?;
+                }
                 json!({
                     "final": final_values(&mean),
                     "status": if per.iter().any(|o| o.error.is_some()) { "failed" } else { "ok" },
@@ -562,7 +565,11 @@ fn run_ed<const D: usize>(
     }
     let (mut prev_t, mut prev_w, mut prev_k) = (ed.time(), ed.virial(), ed.kinetic_energy());
     let (mut prev_c, mut prev_tc) = (ed.counters().collisions, ed.counters().tc_elastic);
+    let mut spatial = crate::clusters::SpatialObserver::new(scene, grid, out, EngineKind::Ed);
     let extra = |ed: &mut EdEngine<D>| {
+        if let Some(o) = spatial.as_mut() {
+            o.observe::<D, _>(ed, scene);
+        }
         let (t, w, k, c) = (ed.time(), ed.virial(), ed.kinetic_energy(), ed.counters());
         let mut row = Vec::new();
         if pressure {
@@ -582,7 +589,7 @@ fn run_ed<const D: usize>(
     pb.finish_and_clear();
     table.write(&out.join("ed.csv"))?;
     let c = ed.counters();
-    let summary = json!({
+    let mut summary = json!({
         "final": final_values(&table),
         "contact_time": config.contact_time,
         "tau_c0": config.contact_time / scene.enskog_time0(),
@@ -593,6 +600,9 @@ fn run_ed<const D: usize>(
         "collisions_per_s": c.collisions as f64 / wall,
         "final_momentum_per_particle": ed.momentum().norm() / scene.particles as f64,
     });
+    if let Some(o) = spatial {
+        summary["spatial"] = o.finish()?;
+    }
     Ok((summary, table, error))
 }
 
