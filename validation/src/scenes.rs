@@ -11,6 +11,11 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("elastic-3d", include_str!("../../reference/scenes/elastic-3d.toml")),
     ("tc-3d", include_str!("../../reference/scenes/tc-3d.toml")),
     ("ed-md-3d", include_str!("../../reference/scenes/ed-md-3d.toml")),
+    // Figs. 1, 3, 4, 5: one scene per restitution (clusters and snapshots on).
+    ("fig1-r0.99", include_str!("../../reference/scenes/fig1-r0.99.toml")),
+    ("fig1-r0.95", include_str!("../../reference/scenes/fig1-r0.95.toml")),
+    ("fig1-r0.9", include_str!("../../reference/scenes/fig1-r0.9.toml")),
+    ("fig1-r0.8", include_str!("../../reference/scenes/fig1-r0.8.toml")),
 ];
 
 /// A scene from a file path or a built-in name, with the name to use for it.
