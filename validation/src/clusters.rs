@@ -160,9 +160,10 @@ impl SpatialObserver {
         if self.gap.is_none() && self.snapshot_at.iter().all(Option::is_none) {
             return Ok(());
         }
-        let state = engine.state();
+        // The positions are copied only where they are used.
+        let state = (self.gap.is_some() || snapshot.is_some()).then(|| engine.state());
         let tau = scene.scaled_time(t);
-        if let Some(gap) = self.gap {
+        if let (Some(gap), Some(state)) = (self.gap, &state) {
             let c = find_clusters(&state.positions, &state.pbox, state.diameter, gap);
             let s = c.stats();
             let row = vec![
@@ -192,14 +193,14 @@ impl SpatialObserver {
         }
         let counts = engine.particle_collisions();
         if self.snapshot_at.iter().any(Option::is_some) {
-            if let Some(tau_snap) = snapshot {
+            if let (Some(tau_snap), Some(state)) = (snapshot, &state) {
                 let window = t - self.prev_t;
                 let rates: Vec<f64> = if self.sample > 0 && window > 0.0 && self.prev_counts.len() == counts.len() {
                     counts.iter().zip(&self.prev_counts).map(|(c, p)| (c - p) as f64 / window).collect()
                 } else {
                     vec![0.0; counts.len()]
                 };
-                self.write_snapshot::<D>(&state, tau_snap, window.max(0.0), &rates, scene)?;
+                self.write_snapshot::<D>(state, tau_snap, window.max(0.0), &rates, scene)?;
             }
             self.prev_counts.clear();
             self.prev_counts.extend_from_slice(counts);

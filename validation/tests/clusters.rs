@@ -145,4 +145,11 @@ fn replicas_get_a_mean_with_intervals_and_nothing_is_computed_unasked() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert!(summary["engines"]["ed"]["spatial"].is_null());
     let _ = std::fs::remove_dir_all(&dir);
+
+    // Snapshots without cluster analysis: pictures, no cluster tables.
+    let snaps = SCENE.replace("[observe]\nclusters = true\n", "").replace("[0, 3.7, 20]", "[5]");
+    let dir = run_scene("snaps", &snaps);
+    assert!(dir.join("snapshots/tau_5.xyz").exists() && dir.join("snapshots/tau_5_zoom.png").exists());
+    assert!(!dir.join("clusters.csv").exists() && !dir.join("cluster_sizes.csv").exists());
+    let _ = std::fs::remove_dir_all(&dir);
 }
