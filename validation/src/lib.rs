@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod calibrate;
+pub mod clusters;
 pub mod gates;
 pub mod limits;
 pub mod md;
@@ -14,4 +15,5 @@ pub mod reference;
 pub mod run;
 pub mod scenes;
 pub mod stress;
+pub mod snapshot;
 pub mod theory;
