@@ -3,7 +3,7 @@
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use hardsoft_validation::{gates, run, scenes};
+use hardsoft_validation::{gates, report, run, scenes};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -77,6 +77,32 @@ enum Command {
         #[arg(long)]
         junit: Option<PathBuf>,
     },
+    /// Render a report (report.html, report.md, plots as PNG and SVG): runs
+    /// what the report needs and is missing, then compares the engines with
+    /// theory and each other. SCENE is a built-in scene, `fig2` (Fig. 2 left
+    /// and right), a scene file, or a finished run folder.
+    Report {
+        /// Scene file, built-in scene, `fig2`, or a run folder.
+        scene: String,
+        /// Output folder [default: reports/<name> (reports/<name>-quick with
+        /// --quick); for a run folder, that folder].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Fewer replicas, a shorter τ range and smaller systems (under 2
+        /// minutes for fig2); the report says so.
+        #[arg(long)]
+        quick: bool,
+        /// Run LAMMPS/LIGGGHTS even where a recorded reference exists.
+        #[arg(long)]
+        rerun_references: bool,
+        /// Work-precision diagrams for every scene with MD (default: only
+        /// for fig2-right); `--work-precision false` leaves them out.
+        #[arg(long)]
+        work_precision: Option<bool>,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Write only the shared initial state of a scene (lattice, velocities,
     /// elastic thermalization).
     Init {
@@ -133,6 +159,19 @@ fn real_main() -> anyhow::Result<bool> {
             let passed = gates::write_reports(&results, &out, junit.as_deref())?;
             print!("{}", gates::table(&results));
             Ok(passed)
+        }
+        Command::Report { scene, out, quick, rerun_references, work_precision, quiet } => {
+            let opts = report::ReportOptions { out, quick, rerun_references, work_precision, progress: !quiet };
+            let r = report::report(&scene, &opts)?;
+            println!(
+                "report written to {} and {} in {:.0} s; checks: {} passed, {} failed",
+                r.html.display(),
+                r.markdown.display(),
+                r.wall_s,
+                r.checks_passed,
+                r.checks_failed
+            );
+            Ok(true)
         }
         Command::Init { scene, out, quiet } => {
             let (_, scene) = scenes::load(&scene)?;

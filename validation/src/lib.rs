@@ -7,6 +7,7 @@ pub mod gates;
 pub mod md;
 pub mod output;
 pub mod reference;
+pub mod report;
 pub mod run;
 pub mod scenes;
 pub mod theory;

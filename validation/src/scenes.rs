@@ -11,6 +11,8 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("elastic-3d", include_str!("../../reference/scenes/elastic-3d.toml")),
     ("tc-3d", include_str!("../../reference/scenes/tc-3d.toml")),
     ("ed-md-3d", include_str!("../../reference/scenes/ed-md-3d.toml")),
+    ("fig2-left", include_str!("../../reference/scenes/fig2-left.toml")),
+    ("fig2-right", include_str!("../../reference/scenes/fig2-right.toml")),
 ];
 
 /// A scene from a file path or a built-in name, with the name to use for it.
