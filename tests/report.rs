@@ -1,0 +1,185 @@
+//! `hardsoft report` end to end: a report of a small ED + MD sweep, every
+//! image the page references exists and decodes, the page needs no network,
+//! and headless Chromium renders it to a screenshot.
+//!
+//! The Chromium check needs Debian's `chromium` (`.ci/test` installs it and
+//! sets `HARDSOFT_REQUIRE_CHROMIUM=1`, which turns the skip into a failure).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn hardsoft(dir: &Path, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_hardsoft")).current_dir(dir).args(args).output().expect("program starts")
+}
+
+/// 3D, N = 300, two contact times, ED and MD, 2 replicas, to τ = 1: a few
+/// seconds; enough for every section except LAMMPS.
+const SMALL: &str = r#"
+description = "report test: small ED + MD sweep"
+dim = 3
+particles = 300
+volume_fraction = 0.25
+restitution = 0.99
+seed = 3
+engines = ["ed", "md"]
+replicas = 2
+[init]
+thermalize_collisions = 20
+[stop]
+tau = 1.0
+[ed]
+tau_c0 = [0.1, 0.3]
+[md]
+tau_c0 = [0.1, 0.3]
+steps_per_contact = 20
+[output]
+samples = 20
+"#;
+
+/// Every value of `attr="…"` in the page.
+fn attribute_values(html: &str, attr: &str) -> Vec<String> {
+    let key = format!("{attr}=\"");
+    html.match_indices(&key)
+        .map(|(i, _)| {
+            let rest = &html[i + key.len()..];
+            rest[..rest.find('"').expect("closed attribute")].to_string()
+        })
+        .collect()
+}
+
+/// Decodes a PNG; returns (width, height, number of distinct pixel values, up to 3).
+fn decode_png(path: &Path) -> (u32, u32, usize) {
+    let decoder = png::Decoder::new(std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())));
+    let mut reader = decoder.read_info().unwrap_or_else(|e| panic!("{} does not decode: {e}", path.display()));
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap_or_else(|e| panic!("{} does not decode: {e}", path.display()));
+    let bytes = &buf[..info.buffer_size()];
+    let px = info.color_type.samples();
+    let mut distinct: Vec<&[u8]> = Vec::new();
+    for p in bytes.chunks(px) {
+        if !distinct.contains(&p) {
+            distinct.push(p);
+            if distinct.len() == 3 {
+                break;
+            }
+        }
+    }
+    (info.width, info.height, distinct.len())
+}
+
+fn chromium() -> Option<PathBuf> {
+    for name in ["chromium", "chromium-browser"] {
+        if let Ok(out) = Command::new("sh").args(["-c", &format!("command -v {name}")]).output() {
+            if out.status.success() {
+                return Some(PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()));
+            }
+        }
+    }
+    None
+}
+
+#[test]
+fn report_of_a_small_run_has_every_image_and_renders_in_chromium() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    let out = hardsoft(dir.path(), &["report", "small.toml", "--out", "rep", "--quiet", "--quick", "--work-precision", "true"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rep = dir.path().join("rep");
+    let html = std::fs::read_to_string(rep.join("report.html")).unwrap();
+    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
+
+    // Sections the data supports are there, and the quick notice.
+    for s in [
+        "energy against Haff",
+        "Fig. 2 left",
+        "Fig. 2 right",
+        "collision frequency against Eq. (6)",
+        "work against precision: MD step",
+        "work against precision: ED statistics",
+        "work against precision: binary collision",
+        "Checks run for this report",
+        "provenance",
+        "Quick report",
+    ] {
+        assert!(html.contains(s), "section `{s}` missing from report.html");
+        assert!(md.contains(s), "section `{s}` missing from report.md");
+    }
+    // The checks table has a verdict per check.
+    assert!(html.contains("<td>PASS</td>") || html.contains("<td>FAIL</td>"));
+
+    // Self-contained: nothing from the network, every image and link local.
+    assert!(!html.contains("http://") && !html.contains("https://"), "the page must not reach the network");
+    assert!(!html.contains("<script"), "no scripts");
+    let images = attribute_values(&html, "src");
+    assert!(images.len() >= 7, "expected the cooling and work-precision figures, got {images:?}");
+    for src in &images {
+        assert!(src.starts_with("plots/") && src.ends_with(".png"), "{src}");
+        let (w, h, distinct) = decode_png(&rep.join(src));
+        assert!(w >= 400 && h >= 300, "{src}: {w}×{h}");
+        assert!(distinct >= 3, "{src} is blank");
+        // The SVG twin exists and is well-formed XML.
+        let svg = rep.join(src.replace(".png", ".svg"));
+        let text = std::fs::read_to_string(&svg).unwrap_or_else(|e| panic!("{}: {e}", svg.display()));
+        roxmltree::Document::parse(&text).unwrap_or_else(|e| panic!("{} is not XML: {e}", svg.display()));
+        assert!(md.contains(src.as_str()), "report.md lacks {src}");
+    }
+    for href in attribute_values(&html, "href").iter().filter(|h| !h.starts_with('#')) {
+        assert!(rep.join(href).is_file(), "link {href} points nowhere");
+    }
+
+    // A second report of the same run folder reuses it (nothing is run again).
+    let run_dir = rep.join("runs/small");
+    let before = std::fs::read(run_dir.join("summary.json")).unwrap();
+    let again = hardsoft(dir.path(), &["report", run_dir.to_str().unwrap(), "--quiet"]);
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    assert_eq!(before, std::fs::read(run_dir.join("summary.json")).unwrap(), "the run was not reused");
+    assert!(run_dir.join("report.html").is_file());
+
+    // Headless Chromium renders the page to a screenshot.
+    let Some(chromium) = chromium() else {
+        if std::env::var("HARDSOFT_REQUIRE_CHROMIUM").as_deref() == Ok("1") {
+            panic!("HARDSOFT_REQUIRE_CHROMIUM=1 but no chromium in PATH (apt-get install chromium)");
+        }
+        eprintln!("SKIPPED Chromium rendering: no chromium in PATH (apt-get install chromium)");
+        return;
+    };
+    let profile = dir.path().join("chromium-profile");
+    std::fs::create_dir_all(&profile).unwrap();
+    let shot = dir.path().join("screenshot.png");
+    let page = format!("file://{}", rep.join("report.html").canonicalize().unwrap().display());
+    let status = Command::new(chromium)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            &format!("--user-data-dir={}", profile.display()),
+            &format!("--screenshot={}", shot.display()),
+            "--window-size=1200,3000",
+            &page,
+        ])
+        .output()
+        .expect("chromium starts");
+    assert!(status.status.success(), "chromium failed: {}", String::from_utf8_lossy(&status.stderr));
+    let (w, h, distinct) = decode_png(&shot);
+    assert_eq!((w, h), (1200, 3000), "screenshot size");
+    assert!(distinct >= 3, "the screenshot is blank");
+}
+
+#[test]
+fn report_of_an_unknown_scene_or_an_empty_folder_says_what_is_wrong() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = hardsoft(dir.path(), &["report", "no-such-scene"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no-such-scene") && err.contains("fig2"), "{err}");
+    std::fs::create_dir_all(dir.path().join("empty")).unwrap();
+    let out = hardsoft(dir.path(), &["report", "empty"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("empty") && err.contains("no run"), "{err}");
+}
