@@ -106,3 +106,46 @@ pub fn log_slope(points: &[(f64, f64)]) -> Option<f64> {
     let sxy: f64 = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum();
     (sxx > 0.0).then(|| sxy / sxx)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn synthetic(tau_c0: f64) -> EngineData {
+        let j = JSolution::solve(tau_c0, Psi::ThirdOrder, 10.0).unwrap();
+        let tau: Vec<f64> = (0..40).map(|k| 11f64.powf(k as f64 / 39.0) - 1.0).collect();
+        let e = tau.iter().map(|&t| j.energy(t.min(10.0))).collect();
+        EngineData {
+            engine: "ed".into(),
+            source: "synthetic".into(),
+            tau,
+            e,
+            band: None,
+            se: None,
+            fc: Vec::new(),
+            collisions_per_particle: Vec::new(),
+            replicas: Vec::new(),
+            wall_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn power_law_order_is_recovered() {
+        let p: Vec<(f64, f64)> = [0.2, 0.1, 0.05, 0.02].iter().map(|&h| (h, 3.0 * h * h)).collect();
+        assert!((log_slope(&p).unwrap() - 2.0).abs() < 1e-12);
+        assert!(log_slope(&p[..1]).is_none());
+    }
+
+    #[test]
+    fn effective_contact_time_of_a_j_curve_is_its_own() {
+        // The series is the J solution itself: the fit must return its τ_c(0)
+        // to the accuracy of the golden-section search (40 steps in ln τ_c).
+        let s = synthetic(0.3);
+        let fit = effective_tau_c0(&s, 0.015, 0.9).unwrap();
+        assert!((fit / 0.3 - 1.0).abs() < 1e-4, "{fit}");
+        let d = deviation(&s, &JSolution::solve(0.3, Psi::ThirdOrder, 10.0).unwrap());
+        assert!(d.value.abs() < 1e-9, "{d:?}");
+        let (t, q, _) = peak(&s);
+        assert!(q > 1.5 && t > 1.0 && t < 4.0, "peak {q} at {t}");
+    }
+}

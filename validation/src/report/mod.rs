@@ -369,6 +369,23 @@ fn ratio_points(s: &EngineData, reference: impl Fn(f64) -> f64) -> (Vec<(f64, f6
     (pts, band)
 }
 
+/// Largest over smallest positive y of a panel's marker series.
+fn ratio_span(p: &Panel) -> f64 {
+    let ys: Vec<f64> = p
+        .series
+        .iter()
+        .filter(|s| matches!(s.style, plot::Style::Markers { .. }))
+        .flat_map(|s| s.points.iter().map(|q| q.1))
+        .filter(|y| y.is_finite() && *y > 0.0)
+        .collect();
+    let (lo, hi) = ys.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &y| (a.min(y), b.max(y)));
+    if lo.is_finite() {
+        hi / lo
+    } else {
+        1.0
+    }
+}
+
 fn fmt_tc(x: f64) -> String {
     plot::tick_label(x)
 }
@@ -564,6 +581,8 @@ fn left_section(
         ]);
         worst_text.push(format!("{:+.1} % (τ_c(0) = {})", 100.0 * d3.value, fmt_tc(c.ed_tau_c0)));
     }
+    // A strong effect (τ_c(0) ≈ 1 peaks near 8) would flatten the rest on a linear axis.
+    main.y_log = ratio_span(&main) > 2.5;
     let name = stem("ratio-j");
     plot::render(
         &Figure::new(format!("{}: E/E_τ against τ, ED and the J equation (Fig. 2 left)", run.name), vec![main, res]),
@@ -692,6 +711,7 @@ fn right_section(
             ));
         }
     }
+    main.y_log = ratio_span(&main) > 2.5;
     let name = stem("engines");
     plot::render(
         &Figure::new(format!("{}: E/E_τ of each engine at the same t_c (Fig. 2 right)", run.name), vec![main, res]),

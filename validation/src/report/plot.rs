@@ -475,3 +475,31 @@ pub const PALETTE: [RGBColor; 8] = [
 
 pub const BLACK_: RGBColor = RGBColor(0, 0, 0);
 pub const GREY: RGBColor = RGBColor(110, 110, 110);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use plotters::coord::ranged1d::BoldPoints;
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(tick_label(0.0), "0");
+        assert_eq!(tick_label(0.5), "0.5");
+        assert_eq!(tick_label(10.0), "10");
+        assert_eq!(tick_label(1e-5), "1e-5");
+    }
+
+    #[test]
+    fn log_axis_labels_decades_or_finer_steps_inside_the_range() {
+        let wide = Axis { lo: 1e-4, hi: 10.0, log: true };
+        let k = wide.key_points(BoldPoints(10));
+        assert_eq!(k.len(), 6, "{k:?}");
+        let narrow = Axis { lo: 0.25, hi: 1.0, log: true };
+        let k = narrow.key_points(BoldPoints(10));
+        assert!(k.len() >= 3 && k.iter().all(|&v| (0.25..=1.0).contains(&v)), "{k:?}");
+        let lin = Axis { lo: -0.3, hi: 0.05, log: false };
+        assert!(lin.key_points(BoldPoints(8)).contains(&0.0));
+        assert_eq!(lin.map(&-0.3, (0, 100)), 0);
+        assert_eq!(lin.map(&0.05, (0, 100)), 100);
+    }
+}

@@ -78,7 +78,9 @@ impl Settings {
                 md_tau: 1.0,
                 md_tau_c0: 0.3,
                 steps_per_contact: vec![5.0, 10.0, 20.0, 50.0, 100.0, 200.0],
-                reference_steps_per_contact: 1000.0,
+                // First order: the error at 500 is about 1 % of that at 5, below the
+                // statistical floor of the paired comparison.
+                reference_steps_per_contact: 500.0,
                 lammps,
                 ed_particles: vec![1000, 2000, 4000, 8000],
                 ed_replicas_at_n: 4,
