@@ -732,7 +732,9 @@ fn right_section(
     s.para(
         "The fitted τ_c(0) is the contact time whose third-order J curve fits the engine's E/E_τ best (least squares \
          in ln(E/E_τ) over all samples); its ratio between MD and ED answers the paper's question of how much smaller \
-         an ED t_c must be to match MD.",
+         an ED t_c must be to match MD. E is the kinetic energy K/K(0) for every engine; the soft spheres also hold \
+         elastic energy in open contacts (a fraction of order τ_c(0) of the particles is in contact at any time), \
+         which K leaves out: part of the MD's smaller E/E_τ, most visible at early τ, is that stored energy.",
     );
     Ok(s)
 }
