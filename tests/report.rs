@@ -82,7 +82,10 @@ fn chromium() -> Option<PathBuf> {
 fn report_of_a_small_run_has_every_image_and_renders_in_chromium() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("small.toml"), SMALL).unwrap();
-    let out = hardsoft(dir.path(), &["report", "small.toml", "--out", "rep", "--quiet", "--quick", "--work-precision", "true"]);
+    let out = hardsoft(
+        dir.path(),
+        &["report", "small.toml", "--out", "rep", "--quiet", "--quick", "--work-precision", "true"],
+    );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let rep = dir.path().join("rep");
     let html = std::fs::read_to_string(rep.join("report.html")).unwrap();

@@ -223,6 +223,8 @@ pub struct Panel {
     pub legend: bool,
     /// Legend in the upper left corner instead of the upper right.
     pub legend_upper_left: bool,
+    /// Legend in the lower right corner (wins over `legend_upper_left`).
+    pub legend_lower_right: bool,
 }
 
 impl Panel {
@@ -238,6 +240,7 @@ impl Panel {
             weight: 3,
             legend: true,
             legend_upper_left: false,
+            legend_lower_right: false,
         }
     }
 
@@ -442,7 +445,9 @@ where
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(160, 160, 160))
             .label_font((FONT, 14))
-            .position(if panel.legend_upper_left {
+            .position(if panel.legend_lower_right {
+                SeriesLabelPosition::LowerRight
+            } else if panel.legend_upper_left {
                 SeriesLabelPosition::UpperLeft
             } else {
                 SeriesLabelPosition::UpperRight

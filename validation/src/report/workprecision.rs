@@ -464,6 +464,7 @@ pub fn sections(
     // --- Binary collision.
     {
         let mut panel = Panel::new("step dt / t_c", "relative error", true, true);
+        panel.legend_lower_right = true;
         let mut rows = Vec::new();
         for (k, (r, pts)) in wp.binary.iter().enumerate() {
             let o1 = log_slope(&pts.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>());
