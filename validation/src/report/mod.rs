@@ -68,7 +68,7 @@ pub fn recorded_reference(scene_name: &str, code: EngineKind) -> Option<PathBuf>
 /// What to report on.
 enum Input {
     /// A scene to run (if not run already) under `out/runs/<name>`.
-    Scene(String, Scene),
+    Scene(String, Box<Scene>),
     /// A finished run folder.
     RunDir(PathBuf),
 }
@@ -92,7 +92,7 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
     } else if let Some((n, parts)) = COMPOSITES.iter().find(|(n, _)| *n == spec) {
         let inputs = parts
             .iter()
-            .map(|p| scenes::load(p).map(|(n, s)| Input::Scene(n, s)))
+            .map(|p| scenes::load(p).map(|(n, s)| Input::Scene(n, Box::new(s))))
             .collect::<anyhow::Result<Vec<_>>>()?;
         (n.to_string(), inputs)
     } else {
@@ -100,7 +100,7 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
             let composite: Vec<&str> = COMPOSITES.iter().map(|c| c.0).collect();
             e.context(format!("reports of several scenes: {}", composite.join(", ")))
         })?;
-        (n.clone(), vec![Input::Scene(n, s)])
+        (n.clone(), vec![Input::Scene(n, Box::new(s))])
     };
     let out = match (&opts.out, inputs.first()) {
         (Some(o), _) => o.clone(),
@@ -126,7 +126,7 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
         let (run_name, dir, note) = match input {
             Input::RunDir(p) => (name.clone(), p.clone(), None),
             Input::Scene(n, s) => {
-                let (scene, note) = if opts.quick { quick_scene(s) } else { (s.clone(), None) };
+                let (scene, note) = if opts.quick { quick_scene(s) } else { ((**s).clone(), None) };
                 let dir = out.join("runs").join(n);
                 ensure_run(n, &scene, &dir, opts)?;
                 (n.clone(), dir, note)
@@ -316,10 +316,17 @@ fn tau_max(run: &RunData) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Solved J curves by (`τ_c(0)` bits, Ψ).
+type JCache = Vec<((u64, Psi), std::rc::Rc<JSolution>)>;
+/// `(x, y)` points of a curve.
+type Curve = Vec<(f64, f64)>;
+/// `(x, lo, hi)` points of a band.
+type Band = Vec<(f64, f64, f64)>;
+
 /// Third-order J solutions per `τ_c(0)`, to `τ_max`.
 struct Theory {
     tau_max: f64,
-    cache: std::cell::RefCell<Vec<((u64, Psi), std::rc::Rc<JSolution>)>>,
+    cache: std::cell::RefCell<JCache>,
 }
 
 impl Theory {
@@ -361,7 +368,7 @@ fn tau_lo(run: &RunData) -> f64 {
 }
 
 /// `(τ, E/E_ref)` points and, with replicas, the band of the 95 % interval.
-fn ratio_points(s: &EngineData, reference: impl Fn(f64) -> f64) -> (Vec<(f64, f64)>, Option<Vec<(f64, f64, f64)>>) {
+fn ratio_points(s: &EngineData, reference: impl Fn(f64) -> f64) -> (Curve, Option<Band>) {
     let pts = s.rows().map(|k| (s.tau[k], s.e[k] / reference(s.tau[k]))).collect();
     let band = s.band.as_ref().map(|(lo, hi)| {
         s.rows().map(|k| (s.tau[k], lo[k] / reference(s.tau[k]), hi[k] / reference(s.tau[k]))).collect()
@@ -796,7 +803,7 @@ fn fc_rows(e: &EngineData, te: f64) -> Vec<(usize, f64, f64, f64)> {
 }
 
 /// `(τ_mid, f_c t_E(0))` and `(τ_mid, f_c/(√E/t_E(0)) − 1)` per interval.
-fn fc_points(e: &EngineData, te: f64) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+fn fc_points(e: &EngineData, te: f64) -> (Curve, Curve) {
     let rows = fc_rows(e, te);
     (rows.iter().map(|r| (r.1, r.2)).collect(), rows.iter().map(|r| (r.1, r.3)).collect())
 }

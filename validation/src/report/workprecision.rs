@@ -115,6 +115,9 @@ impl Settings {
     }
 }
 
+/// `(dt/t_c, worst |r_eff/r − 1|, dissipation error)` per step.
+pub type BinaryCurve = Vec<(f64, f64, f64)>;
+
 /// One point of a diagram.
 #[derive(Clone, Debug)]
 pub struct Point {
@@ -135,7 +138,7 @@ pub struct WorkPrecision {
     pub ed_by_n: Vec<Point>,
     pub ed_by_replicas: Vec<Point>,
     /// Per restitution: (dt/t_c, worst |r_eff/r − 1| over phases, |(1 − r_eff²)/(1 − r²) − 1| of the mean).
-    pub binary: Vec<(f64, Vec<(f64, f64, f64)>)>,
+    pub binary: Vec<(f64, BinaryCurve)>,
 }
 
 fn run_cached(name: &str, toml: &str, dir: &Path, opts: &ReportOptions) -> anyhow::Result<PathBuf> {
