@@ -144,6 +144,9 @@ fn real_main() -> anyhow::Result<bool> {
                 let (_, s) = scenes::load(name)?;
                 println!("{name:<14} {}", s.description.as_deref().unwrap_or(""));
             }
+            for (name, parts) in report::COMPOSITES {
+                println!("{name:<14} (hardsoft report only) the report of {}", parts.join(" and "));
+            }
             Ok(true)
         }
         Command::Export { code, scene, out, state, quiet } => {
