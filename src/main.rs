@@ -3,7 +3,7 @@
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use hardsoft_validation::{bench, calibrate, gates, run, scenes};
+use hardsoft_validation::{bench, calibrate, gates, report, run, scenes};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -194,7 +194,7 @@ enum Command {
     /// Measure the factor alpha for which ED with the TC contact time
     /// alpha*t_c cools like MD with contact duration t_c, for each [md]
     /// contact time of the scene (and the [calibrate] volume fractions and
-    /// restitutions), with a bootstrap interval over replicas; writes
+    /// restitutions), with a jackknife interval over replicas; writes
     /// calibration.csv and calibration.json.
     Calibrate {
         /// Scene file (TOML) or built-in scene name (e.g. calibrate-fig2).
@@ -205,6 +205,32 @@ enum Command {
         /// Overwrite an earlier calibration in the folder.
         #[arg(long)]
         force: bool,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Render a report (report.html, report.md, plots as PNG and SVG): runs
+    /// what the report needs and is missing, then compares the engines with
+    /// theory and each other. SCENE is a built-in scene, `fig2` (Fig. 2 left
+    /// and right), a scene file, or a finished run folder.
+    Report {
+        /// Scene file, built-in scene, `fig2`, or a run folder.
+        scene: String,
+        /// Output folder [default: reports/<name> (reports/<name>-quick with
+        /// --quick); for a run folder, that folder].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Fewer replicas, a shorter τ range and smaller systems (under 2
+        /// minutes for fig2); the report says so.
+        #[arg(long)]
+        quick: bool,
+        /// Run LAMMPS/LIGGGHTS even where a recorded reference exists.
+        #[arg(long)]
+        rerun_references: bool,
+        /// Work-precision diagrams for every scene with MD (default: only
+        /// for fig2-right); `--work-precision false` leaves them out.
+        #[arg(long)]
+        work_precision: Option<bool>,
         /// No progress bars.
         #[arg(long)]
         quiet: bool,
@@ -284,6 +310,9 @@ fn real_main() -> anyhow::Result<bool> {
                 let (_, s) = scenes::load(name)?;
                 println!("{name:<14} {}", s.description.as_deref().unwrap_or(""));
             }
+            for (name, parts) in report::COMPOSITES {
+                println!("{name:<14} (hardsoft report only) the report of {}", parts.join(" and "));
+            }
             Ok(true)
         }
         Command::Export { code, scene, out, state, quiet } => {
@@ -355,6 +384,19 @@ fn real_main() -> anyhow::Result<bool> {
             let points = calibrate::calibrate(&name, &scene, &out, force, !quiet)?;
             print!("{}", calibrate::describe(&points));
             println!("wrote {}", out.join("calibration.csv").display());
+            Ok(true)
+        }
+        Command::Report { scene, out, quick, rerun_references, work_precision, quiet } => {
+            let opts = report::ReportOptions { out, quick, rerun_references, work_precision, progress: !quiet };
+            let r = report::report(&scene, &opts)?;
+            println!(
+                "report written to {} and {} in {:.0} s; checks: {} passed, {} failed",
+                r.html.display(),
+                r.markdown.display(),
+                r.wall_s,
+                r.checks_passed,
+                r.checks_failed
+            );
             Ok(true)
         }
         Command::Init { scene, out, quiet } => {

@@ -12,6 +12,7 @@ pub mod md;
 pub mod output;
 pub mod recorded;
 pub mod reference;
+pub mod report;
 pub mod run;
 pub mod scenes;
 pub mod stress;

@@ -17,6 +17,8 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("fig1-r0.95", include_str!("../../reference/scenes/fig1-r0.95.toml")),
     ("fig1-r0.9", include_str!("../../reference/scenes/fig1-r0.9.toml")),
     ("fig1-r0.8", include_str!("../../reference/scenes/fig1-r0.8.toml")),
+    ("fig2-left", include_str!("../../reference/scenes/fig2-left.toml")),
+    ("fig2-right", include_str!("../../reference/scenes/fig2-right.toml")),
 ];
 
 /// A scene from a file path or a built-in name, with the name to use for it.
