@@ -15,6 +15,6 @@ pub mod reference;
 pub mod report;
 pub mod run;
 pub mod scenes;
-pub mod stress;
 pub mod snapshot;
+pub mod stress;
 pub mod theory;

@@ -5,16 +5,43 @@
 use crate::output::num;
 use crate::run::{final_values, progress_bar, sample_series, EngineRun, Grid};
 use hardsoft_core::scene::EngineKind;
-use hardsoft_core::{Engine, Scene, State};
-use hardsoft_md::{effective_contact, MdConfig, MdEngine};
+use hardsoft_core::{Engine, EngineError, Scene, State};
+use hardsoft_md::{effective_contact, ContactLaw, MdConfig, MdEngine};
 use serde_json::json;
 use std::path::Path;
 use std::time::Instant;
+
+/// The step guard of a run, beyond the engine's linear stability limit:
+/// just inside that limit velocity Verlet with half-step damping is stable
+/// for a lasting contact, but a binary collision can leave with more energy
+/// than it came in (measured, head-on over 32 contact phases: r_eff up to
+/// 2.46 for r = 0.9 at 1.05× the limit's steps; all phases dissipate only
+/// from t_c/3.97 at r = 0.9, t_c/2.63 at r = 0.5, t_c/4.78 at r = 0.1,
+/// t_c/10.8 at r = 0.99). A step at which a collision creates energy is
+/// refused before the run (elastic laws: more than 1 % restitution gain).
+pub fn check_step(law: &ContactLaw, dt: f64, diameter: f64) -> Result<(), EngineError> {
+    let sweep = effective_contact::<3>(law, dt, diameter)?;
+    let (_, worst) = sweep.restitution_range();
+    let allowed = if law.restitution() < 1.0 { 1.0 } else { 1.01 };
+    if worst.is_nan() || worst > allowed {
+        return Err(EngineError::Config(format!(
+            "dt = {dt:.6e} = t_c/{:.3}: binary collisions at this step gain energy (restitution up to {worst:.4} over \
+             contact phases for r = {}), although it is inside the linear stability limit t_c/{:.3}; use more steps \
+             per contact (e.g. steps_per_contact = {})",
+            law.contact_time() / dt,
+            law.restitution(),
+            law.contact_time() / law.stability_limit(),
+            ((law.contact_time() / dt) * 2.0).ceil().max(10.0)
+        )));
+    }
+    Ok(())
+}
 
 pub fn run_md<const D: usize>(scene: &Scene, state: &State<D>, grid: &Grid, out: &Path, progress: bool) -> EngineRun {
     let config = MdConfig::from_scene(scene)?;
     let mut md = MdEngine::new(state, config)?;
     let law = *md.contact_law();
+    check_step(&law, config.dt, state.diameter)?;
     let pb = progress_bar(progress, scene.output.samples as u64, "md");
     let t0 = Instant::now();
     let mut spatial = crate::clusters::SpatialObserver::new(scene, grid, out, EngineKind::Md);

@@ -38,8 +38,11 @@ pub struct Row {
     pub metric: &'static str,
     pub expect: Expect,
     pub reason: String,
-    pub run: Box<dyn Fn() -> Result<Outcome, String> + Send + Sync>,
+    pub run: std::sync::Arc<dyn Fn() -> Result<Outcome, String> + Send + Sync>,
 }
+
+/// A row that has not finished after this long is a failure ("hung").
+pub const ROW_SECONDS: u64 = 600;
 
 fn row(
     id: impl Into<String>,
@@ -49,7 +52,7 @@ fn row(
     reason: impl Into<String>,
     run: impl Fn() -> Result<Outcome, String> + Send + Sync + 'static,
 ) -> Row {
-    Row { id: id.into(), engine, metric, expect, reason: reason.into(), run: Box::new(run) }
+    Row { id: id.into(), engine, metric, expect, reason: reason.into(), run: std::sync::Arc::new(run) }
 }
 
 fn scene(text: &str) -> Scene {
@@ -83,6 +86,21 @@ fn restitution_error_at(tc: f64, r: f64, spc: f64, clamp: bool) -> Result<Outcom
         }
         Err(e) => Ok(refused(e)),
     }
+}
+
+/// The run's step guards ([`MdEngine::new`]'s linear limit, then
+/// [`crate::md::check_step`]) and, if the step passes, the restitution error.
+fn guarded_restitution_error(r: f64, spc: f64) -> Result<Outcome, String> {
+    let tc = 0.05;
+    let config = MdConfig { contact_time: tc, restitution: r, dt: tc / spc, clamp: false, max_overlap: 0.5 };
+    if let Err(e) = MdEngine::new(&pair(1.0), config) {
+        return Ok(refused(e));
+    }
+    let law = ContactLaw::new(tc, r, 1.0, false).map_err(|e| e.to_string())?;
+    if let Err(e) = crate::md::check_step(&law, tc / spc, 1.0) {
+        return Ok(refused(e));
+    }
+    restitution_error(r, spc, false)
 }
 
 /// Relative change of the kinetic energy of an elastic ED run over
@@ -128,32 +146,37 @@ pub fn rows() -> Vec<Row> {
     // --- MD: restitution across its range at t_c/50 (physics.md spreads
     // over contact phases: r = 0.9 0.8996–0.9036, r = 0.5 0.4925–0.5070,
     // r = 0.01 gives 0.004; the others measured here, bound 1.5×).
+    // Bounds: the spreads physics.md documents at t_c/50, +10 % for the
+    // phase sampling; where it documents none, 1.5× the value measured here.
     for (r, bound, why) in [
-        (0.01, 0.0075, "physics.md: r = 0.01 at t_c/50 gives 0.004 (error 0.006); 1.25× for the phase spread"),
-        (0.1, 0.012, "measured here 0.0078 over 32 phases at t_c/50, bound 1.5×"),
-        (0.5, 0.0075, "physics.md: 0.4925–0.5070 over contact phases at t_c/50"),
-        (0.9, 0.0036, "physics.md: 0.8996–0.9036 over contact phases at t_c/50"),
-        (0.99, 0.0015, "measured here 0.00096 over 32 phases at t_c/50, bound 1.5×"),
-        (1.0, 1e-3, "elastic: energy error per contact at t_c/50 about 3e-5 (physics.md), restitution √ of it"),
+        (0.01, 0.66, "physics.md: r = 0.01 at t_c/50 gives 0.004 (relative error 0.6; t_c/1000 is needed)"),
+        (0.1, 0.2, "measured here 0.131 over 32 phases at t_c/50, bound 1.5×"),
+        (0.5, 0.0165, "physics.md: 0.4925–0.5070 over contact phases at t_c/50 (relative 0.015)"),
+        (0.9, 0.0044, "physics.md: 0.8996–0.9036 over contact phases at t_c/50 (relative 0.0040)"),
+        (0.99, 4.5e-5, "measured here 3.0e-5 over 32 phases at t_c/50, bound 1.5×"),
+        (
+            1.0,
+            3e-5,
+            "elastic: energy error per contact at t_c/50 about 3e-5 (physics.md), restitution half of it; bound 2×",
+        ),
     ] {
         v.push(row(
             format!("md-restitution-{r}"),
             "md",
-            "worst |r_eff - r| over 32 contact phases at t_c/50",
+            "worst |r_eff/r - 1| over 32 contact phases at t_c/50",
             Expect::Pass { bound },
             why,
             move || restitution_error(r, 50.0, false),
         ));
     }
-    // Stiff contacts: the law is scale-free, so t_c = 1e-5 t_E(0) behaves as
-    // any other t_c at the same steps per contact.
+    // Stiff contacts: the law is scale-free, so t_c = 1e-5 t_E(0) must give
+    // the step error of any t_c at the same steps per contact.
     v.push(row(
         "md-stiff-tau_c0-1e-5",
         "md",
-        "worst |r_eff - r| over 32 contact phases at t_c/50, t_c = 1e-5 t_E(0)",
-        Expect::Pass { bound: 0.0036 },
-        "the linear law is scale-free: at t_c = 1e-5 t_E(0) (k = 10^11 times stiffer than at t_E) the step error \
-         must be that of any t_c at t_c/50, physics.md 0.8996-0.9036 for r = 0.9",
+        "worst |r_eff/r - 1| over 32 contact phases at t_c/50, t_c = 1e-5 t_E(0)",
+        Expect::Pass { bound: 0.0044 },
+        "k is 10^10 times that at t_c = t_E(0); physics.md 0.8996-0.9036 for r = 0.9 at t_c/50 (+10 %)",
         || restitution_error_at(1e-5 * theory::enskog_time(3, 0.25, 1.0, 1.0, 1.0), 0.9, 50.0, false),
     ));
     // Steps per contact: the real limit of the scheme (below the undamped
@@ -162,29 +185,34 @@ pub fn rows() -> Vec<Row> {
     let limit = stability_limit(0.9);
     let spc_min = 1.0 / limit;
     for (spc, expect, why) in [
-        (0.95 * spc_min, Expect::Refuse { fragment: "stability limit" }, "5 % beyond the measured stability limit"),
-        (1.05 * spc_min, Expect::Pass { bound: 1.0 }, "5 % inside the limit: stable, the restitution is only bounded"),
-        (5.0, Expect::Pass { bound: 0.2 }, "t_c/5: stable, error of order 10 %"),
-        (10.0, Expect::Pass { bound: 0.03 }, "physics.md: t_c/10 gives 0.894–0.921 for r = 0.9"),
-        (20.0, Expect::Pass { bound: 0.011 }, "physics.md: t_c/20 gives 0.898–0.909"),
-        (200.0, Expect::Pass { bound: 0.0036 / 4.0 * 1.5 }, "first-order in dt: t_c/50's 0.0036 over 4, bound 1.5×"),
+        (0.95 * spc_min, Expect::Refuse { fragment: "stability limit" }, "5 % beyond the linear stability limit".to_string()),
+        (
+            1.05 * spc_min,
+            Expect::Refuse { fragment: "gain energy" },
+            "5 % inside the linear limit: collisions leave with r_eff up to 2.46 (measured), refused by the run's step guard".into(),
+        ),
+        (3.0, Expect::Refuse { fragment: "gain energy" }, "t_c/3: some contact phases still gain energy (all dissipate from t_c/3.97, measured)".into()),
+        (5.0, Expect::Pass { bound: 0.066 }, "t_c/5: measured 0.060, bound +10 %".into()),
+        (10.0, Expect::Pass { bound: 0.026 }, "physics.md: t_c/10 gives 0.894–0.921 (relative 0.023), +10 %".into()),
+        (20.0, Expect::Pass { bound: 0.011 }, "physics.md: t_c/20 gives 0.898–0.909 (relative 0.010), +10 %".into()),
+        (200.0, Expect::Pass { bound: 0.0011 }, "first order in dt: t_c/50's 0.0040 × 50/200, +10 %".into()),
     ] {
         v.push(row(
             format!("md-steps-per-contact-{spc:.3}"),
             "md",
-            "worst |r_eff - r| over 32 contact phases, r = 0.9",
+            "worst |r_eff/r - 1| over 32 contact phases, r = 0.9, after the run's step guard",
             expect,
             why,
-            move || restitution_error(0.9, spc, false),
+            move || guarded_restitution_error(0.9, spc),
         ));
     }
     v.push(row(
         "md-clamped-r-0.5",
         "md",
-        "worst |r_eff - r| over 32 contact phases at t_c/50, clamped law",
-        Expect::Pass { bound: 0.1 },
+        "worst |r_eff/r - 1| over 32 contact phases at t_c/50, clamped law",
+        Expect::Pass { bound: 0.17 },
         "F >= 0 cuts the attractive end of the damped contact, so the clamped law is more elastic than its r: \
-         measured r_eff about 0.55 for r = 0.5 (hardsoft reports it); bound 0.1",
+         measured r_eff 0.556 for r = 0.5 (relative 0.112; a run reports it), bound 1.5×",
         || restitution_error(0.5, 50.0, true),
     ));
     v.push(row(
@@ -395,11 +423,23 @@ fn ed_run(s: &Scene, max_collisions: u64) -> Result<Outcome, String> {
 /// Runs every row (in parallel) and judges it.
 pub fn run_suite() -> Vec<GateResult> {
     use rayon::prelude::*;
-    let rows = rows();
+    // `HARDSOFT_STRESS_FILTER=text` runs only the rows whose id contains it.
+    let filter = std::env::var("HARDSOFT_STRESS_FILTER").ok();
+    let rows: Vec<Row> = rows().into_iter().filter(|r| filter.as_deref().is_none_or(|f| r.id.contains(f))).collect();
     rows.par_iter()
         .map(|r| {
             let t0 = Instant::now();
-            let got = catch_unwind(AssertUnwindSafe(|| (r.run)()));
+            // On its own thread, so that a row that never ends is reported
+            // as hung after ROW_SECONDS instead of hanging the suite.
+            let (tx, rx) = std::sync::mpsc::channel();
+            let f = r.run.clone();
+            std::thread::spawn(move || {
+                let _ = tx.send(catch_unwind(AssertUnwindSafe(|| f())));
+            });
+            let got = match rx.recv_timeout(std::time::Duration::from_secs(ROW_SECONDS)) {
+                Ok(g) => g,
+                Err(_) => Ok(Err(format!("no result within {ROW_SECONDS} s: the row hung"))),
+            };
             let wall_s = t0.elapsed().as_secs_f64();
             let (passed, value, observed) = match (&r.expect, got) {
                 (_, Err(p)) => {
@@ -416,7 +456,9 @@ pub fn run_suite() -> Vec<GateResult> {
                 (Expect::Refuse { fragment }, Ok(Ok(Outcome::Refused(m)))) => {
                     (m.contains(fragment), 0.0, format!("refused: {m}"))
                 }
-                (Expect::Refuse { .. }, Ok(Ok(Outcome::Pass(x)))) => (false, x, format!("ran ({x:e}) instead of refusing")),
+                (Expect::Refuse { .. }, Ok(Ok(Outcome::Pass(x)))) => {
+                    (false, x, format!("ran ({x:e}) instead of refusing"))
+                }
             };
             eprintln!("{:<4} {:<40} {observed} ({wall_s:.1} s)", if passed { "ok" } else { "FAIL" }, r.id);
             let (expected, tolerance) = match &r.expect {

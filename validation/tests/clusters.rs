@@ -13,7 +13,7 @@ fn run_scene(tag: &str, toml: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("hardsoft-clusters-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let scene = Scene::from_toml(toml).unwrap();
-    let opts = RunOptions { out: dir.clone(), state: None, force: true, progress: false, break_tc_rule: false };
+    let opts = RunOptions { force: true, ..RunOptions::new(dir.clone()) };
     run(tag, &scene, &opts).unwrap();
     dir
 }

@@ -21,24 +21,32 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-/// Built-in scenes with an `[md]` contact law (those the codes can run).
-fn md_scenes() -> Vec<String> {
-    scenes::BUILTIN
-        .iter()
-        .filter_map(|(name, _)| {
-            let (_, s) = scenes::load(name).unwrap();
-            (s.has_engine(EngineKind::Md) || s.has_engine(EngineKind::Lammps)).then(|| name.to_string())
-        })
-        .collect()
+/// The recordings every build must carry: each code a built-in scene lists
+/// as an engine, and both codes for `ed-md-3d` (the short ED–MD scene, so
+/// that its MD can be compared with both codes without running them).
+/// (`calibrate-fig2` runs MD but no code: 8 replicas of LAMMPS and LIGGGHTS
+/// to τ = 10 would take hours and nothing reads them.)
+fn required() -> Vec<(String, ReferenceCode)> {
+    let mut v =
+        vec![("ed-md-3d".to_string(), ReferenceCode::Lammps), ("ed-md-3d".to_string(), ReferenceCode::Liggghts)];
+    for (name, _) in scenes::BUILTIN {
+        let (_, s) = scenes::load(name).unwrap();
+        for code in CODES {
+            let kind = if code == ReferenceCode::Lammps { EngineKind::Lammps } else { EngineKind::Liggghts };
+            if s.has_engine(kind) {
+                v.push((name.to_string(), code));
+            }
+        }
+    }
+    v
 }
 
 #[test]
 fn every_md_scene_has_a_current_recording_per_code() {
-    let names = md_scenes();
-    assert!(names.iter().any(|n| n == "ed-md-3d"), "{names:?}");
-    for name in &names {
+    for (name, code) in required() {
+        let name = &name;
         let (_, scene) = scenes::load(name).unwrap();
-        for code in CODES {
+        {
             let rec = Recording::embedded(name, code).unwrap_or_else(|| {
                 panic!("no recording of {} for {name}: run `hardsoft reference record {name}`", code.name())
             });
