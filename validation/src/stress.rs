@@ -122,6 +122,18 @@ fn ed_elastic_drift<const D: usize>(state: &State<D>, collisions: u64) -> Result
     Ok(Outcome::Pass(drift))
 }
 
+/// Round-off bound of an elastic run: each collision changes the pair's
+/// energy, 2/N of the total, by about 1e-15 relative (a few ulps, up to the
+/// condition number of grazing contacts), summed over `collisions` without
+/// cancellation, plus 1e-15·√N for the sum over particles itself.
+fn round_off_bound(n: usize, collisions: u64) -> f64 {
+    1e-15 * collisions as f64 * 2.0 / n as f64 + 1e-15 * (n as f64).sqrt()
+}
+
+const ROUND_OFF: &str =
+    "elastic collisions conserve E to round-off: 1e-15 of the pair's energy (2/N of the total) per \
+                         collision, summed, plus 1e-15·√N for the sum";
+
 /// The shared generator's state for a scene.
 fn generated<const D: usize>(s: &Scene) -> Result<State<D>, String> {
     initial_state::<D>(s, &mut |_, _| {}).map(|(st, _)| st).map_err(|e| e.to_string())
@@ -318,8 +330,8 @@ pub fn rows() -> Vec<Row> {
             format!("ed-{dim}d-n{n}-nu-{nu}"),
             "ed",
             "relative energy change over 10^5 elastic collisions",
-            Expect::Pass { bound: 1e-11 },
-            format!("{why}: elastic collisions conserve E to round-off (measured ≲ 2e-13 per 10^6 at N = 1000)"),
+            Expect::Pass { bound: round_off_bound(n, 100_000) },
+            format!("{why}: {ROUND_OFF}"),
             move || {
                 let s = scene(&format!(
                     "dim = {dim}\nparticles = {n}\nvolume_fraction = {nu}\nrestitution = 1.0\n[init]\n\
@@ -337,8 +349,8 @@ pub fn rows() -> Vec<Row> {
         "ed-3d-n1000000",
         "ed",
         "relative energy change over 2·10^6 elastic collisions",
-        Expect::Pass { bound: 1e-11 },
-        "10^6 particles from the shared generator (one thermalizing collision per particle): round-off only",
+        Expect::Pass { bound: round_off_bound(1_000_000, 2_000_000) },
+        format!("10^6 particles from the shared generator (one thermalizing collision per particle): {ROUND_OFF}"),
         || {
             let s = scene(
                 "dim = 3\nparticles = 1000000\nvolume_fraction = 0.25\nrestitution = 1.0\n[init]\n\
@@ -352,8 +364,8 @@ pub fn rows() -> Vec<Row> {
         "ed-elastic-drift-1e6",
         "ed",
         "relative energy change over 10^6 collisions, N = 1000",
-        Expect::Pass { bound: 1e-11 },
-        "round-off: measured 1.8e-13 (tests/conservation.rs)",
+        Expect::Pass { bound: round_off_bound(1000, 1_000_000) },
+        format!("{ROUND_OFF} (measured 1.8e-13 in tests/conservation.rs)"),
         || ed_elastic_drift(&lattice::lattice_start::<3>(1000, 0.25, 5), 1_000_000),
     ));
     v.push(row(

@@ -126,7 +126,9 @@ impl<const D: usize> EdEngine<D> {
         let ncell = (length / sigma_max).floor() as usize;
         // Fewer than three cells per side would make neighbour cells repeat.
         let ncell = if ncell < 3 { 1 } else { ncell.min(1 << 10) };
-        let images = if length < 2.0 * sigma_max {
+        // One cell: every pair is checked at all 3^D images, and particles
+        // are rescanned as they move (see `crossing`).
+        let images = if ncell == 1 {
             hardsoft_core::state::neighbour_offsets::<D>(3)
                 .into_iter()
                 .map(|o| Vector::<D>::from_fn(|k, _| o[k] as f64 * length))
@@ -342,7 +344,16 @@ impl<const D: usize> EdEngine<D> {
     /// Time and direction of the next cell crossing of `i` (from its clock).
     fn crossing(&mut self, i: usize) -> f64 {
         if self.ncell == 1 {
-            return f64::INFINITY;
+            // One cell: the scan covers the 3^D nearest images only, so a
+            // particle is rescanned each time it has moved L/4 along an
+            // axis. Between two rescans of a pair (either partner's) their
+            // separation changes by at most L/2 per axis, so the colliding
+            // image is always among those checked; without this a collision
+            // with a farther image was missed and, once no event was left,
+            // the run never ended.
+            let v = self.body[i].v;
+            let vmax = (0..D).map(|k| v[k].abs()).fold(0.0, f64::max);
+            return if vmax > 0.0 { self.body[i].t + 0.25 * self.length / vmax } else { f64::INFINITY };
         }
         let coords = self.cell_coords(self.cell[i] as usize);
         let (x, v) = (self.body[i].x, self.body[i].v);
@@ -485,6 +496,14 @@ impl<const D: usize> EdEngine<D> {
     fn cell_crossing(&mut self, i: usize, t: f64) {
         self.counters.crossings += 1;
         self.advance_particle(i, t);
+        if self.ncell == 1 {
+            // A rescan event of a one-cell box (see `crossing`).
+            self.body[i].x = self.pbox.wrap(self.body[i].x);
+            self.cross_time[i] = self.crossing(i);
+            self.scan(i, None);
+            self.schedule(i);
+            return;
+        }
         let dir = self.cross_dir[i] as usize;
         let (axis, up) = (dir / 2, dir % 2 == 1);
         let mut coords = self.cell_coords(self.cell[i] as usize);

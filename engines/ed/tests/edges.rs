@@ -66,3 +66,29 @@ fn inelastic_collapse_is_caught_and_tc_prevents_it() {
     ed.advance(Target::Collisions(400 * 200)).unwrap();
     assert!(ed.counters().tc_elastic > 0);
 }
+
+/// Boxes of fewer than three cells per side use one cell and all 3^D
+/// images; particles must be rescanned as they move, else a collision with
+/// a farther image is missed and the run never ends (found by the stress
+/// suite: N = 2 at ν = 0.2 and N = 8 at ν = 0.25 hung). 10^5 elastic
+/// collisions now finish with the energy kept to round-off (1e-15 of the
+/// pair's energy per collision, summed).
+#[test]
+fn one_cell_boxes_keep_finding_collisions() {
+    for (n, nu) in [(2usize, 0.2), (8, 0.25)] {
+        let scene = hardsoft_core::Scene::from_toml(&format!(
+            "dim = 3\nparticles = {n}\nvolume_fraction = {nu}\nrestitution = 1.0\n[init]\nthermalize_collisions = 20\n\
+             [stop]\ncollisions = 1\n"
+        ))
+        .unwrap();
+        let (state, _) = hardsoft_ed::init::initial_state::<3>(&scene, &mut |_, _| {}).unwrap();
+        let mut ed =
+            hardsoft_ed::EdEngine::new(&state, hardsoft_ed::EdConfig { restitution: 1.0, contact_time: 0.0 }).unwrap();
+        use hardsoft_core::Engine;
+        let e0 = ed.kinetic_energy();
+        ed.advance(hardsoft_core::Target::Collisions(100_000)).unwrap();
+        let drift = (ed.kinetic_energy() / e0 - 1.0).abs();
+        assert!(drift < 1e-15 * 1e5 * 2.0 / n as f64 + 1e-14, "N = {n}: drift {drift}");
+        assert!(ed.max_overlap() < 1e-9, "N = {n}: overlap {}", ed.max_overlap());
+    }
+}
