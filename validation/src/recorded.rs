@@ -6,9 +6,9 @@
 //! version's differences can be seen (`hardsoft reference compare`).
 //!
 //! A recording is used in place of a fresh run only when it is the same
-//! work: the scene, with its engines reduced to the code, serialises to the
-//! recorded scene text, and the initial state of the replica has the
-//! recorded SHA-256. Anything else (another scene, a changed generator, a
+//! work: the scene, with its engines reduced to the code, equals the
+//! recorded scene (read back from its text), and the initial state of the
+//! replica has the recorded SHA-256. Anything else (another scene, a changed generator, a
 //! changed `[md]` law) runs the code.
 //!
 //! Layout of one recording, as a run folder of the scene with
@@ -113,9 +113,14 @@ impl Recording {
         self.record["version"].as_str().unwrap_or("unknown")
     }
 
-    /// Whether this recording is of `scene` (see the module notes).
+    /// Whether this recording is of `scene` (see the module notes): the
+    /// recorded text, read as a scene of today's format, equals the scene
+    /// reduced to the code (keys added since with their defaults compare
+    /// equal, so an additive change of the format keeps recordings valid).
     pub fn is_of(&self, scene: &Scene) -> bool {
-        reduced_scene(scene, self.code).to_toml() == self.scene_toml()
+        Scene::from_toml(self.scene_toml())
+            .map(|recorded| reduced_scene(&recorded, self.code) == reduced_scene(scene, self.code))
+            .unwrap_or(false)
     }
 
     /// The recorded run of `case` (its label; `""` without a sweep) and
