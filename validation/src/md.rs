@@ -17,15 +17,20 @@ use std::time::Instant;
 /// than it came in (measured, head-on over 32 contact phases: r_eff up to
 /// 2.46 for r = 0.9 at 1.05× the limit's steps; all phases dissipate only
 /// from t_c/3.97 at r = 0.9, t_c/2.63 at r = 0.5, t_c/4.78 at r = 0.1,
-/// t_c/10.8 at r = 0.99). A step at which a collision creates energy is
-/// refused before the run (elastic laws: more than 1 % restitution gain).
+/// t_c/10.8 at r = 0.99). A step at which collisions create energy on
+/// average over contact phases is refused before the run (elastic laws:
+/// a mean restitution above 1.01).
 pub fn check_step(law: &ContactLaw, dt: f64, diameter: f64) -> Result<(), EngineError> {
     let sweep = effective_contact::<3>(law, dt, diameter)?;
-    let (_, worst) = sweep.restitution_range();
+    // The mean over contact phases: a coarse step may let single phases
+    // come out slightly above 1 (t_c/5 at r = 0.99: up to 1.0064), which is
+    // step error the work-precision diagrams measure; a mean above 1 makes
+    // a dissipative gas heat up.
+    let worst = sweep.mean_restitution();
     let allowed = if law.restitution() < 1.0 { 1.0 } else { 1.01 };
     if worst.is_nan() || worst > allowed {
         return Err(EngineError::Config(format!(
-            "dt = {dt:.6e} = t_c/{:.3}: binary collisions at this step gain energy (restitution up to {worst:.4} over \
+            "dt = {dt:.6e} = t_c/{:.3}: binary collisions at this step gain energy (mean restitution {worst:.4} over \
              contact phases for r = {}), although it is inside the linear stability limit t_c/{:.3}; use more steps \
              per contact (e.g. steps_per_contact = {})",
             law.contact_time() / dt,

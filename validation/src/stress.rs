@@ -203,7 +203,7 @@ pub fn rows() -> Vec<Row> {
             Expect::Refuse { fragment: "gain energy" },
             "5 % inside the linear limit: collisions leave with r_eff up to 2.46 (measured), refused by the run's step guard".into(),
         ),
-        (3.0, Expect::Refuse { fragment: "gain energy" }, "t_c/3: some contact phases still gain energy (all dissipate from t_c/3.97, measured)".into()),
+        (3.0, Expect::Pass { bound: 0.19 }, "t_c/3: single contact phases gain energy (all dissipate only from t_c/3.97), the mean still dissipates, so it runs with a large error: measured 0.173, +10 %".into()),
         (5.0, Expect::Pass { bound: 0.066 }, "t_c/5: measured 0.060, bound +10 %".into()),
         (10.0, Expect::Pass { bound: 0.026 }, "physics.md: t_c/10 gives 0.894–0.921 (relative 0.023), +10 %".into()),
         (20.0, Expect::Pass { bound: 0.011 }, "physics.md: t_c/20 gives 0.898–0.909 (relative 0.010), +10 %".into()),
