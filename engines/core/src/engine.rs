@@ -21,6 +21,9 @@ pub enum EngineError {
     Unphysical { time: f64, detail: String },
     #[error("{0}")]
     Config(String),
+    /// Asked to stop (a checkpoint on a signal): not a failure of the run.
+    #[error("stopped on request")]
+    Stopped,
 }
 
 /// Both engines: advance, observe, count.
@@ -31,6 +34,14 @@ pub trait Engine<const D: usize> {
     fn time(&self) -> f64;
     /// Advances until `target` is reached (exactly, for a time target).
     fn advance(&mut self, target: Target) -> Result<(), EngineError>;
+    /// At most `budget` events (ED) or steps (MD) towards `target`; true
+    /// once it is reached. Calling again continues exactly as a single
+    /// [`Engine::advance`] would, which is what lets a run stop for a
+    /// checkpoint anywhere.
+    fn advance_some(&mut self, target: Target, budget: u64) -> Result<bool, EngineError> {
+        let _ = budget;
+        self.advance(target).map(|()| true)
+    }
     /// Kinetic energy `Σ m v²/2` now.
     fn kinetic_energy(&self) -> f64;
     /// Total momentum now.

@@ -5,6 +5,7 @@
 //! an [`engine::Engine`] → time series. Engines depend on this crate, never
 //! on each other, and never on validation or plotting.
 
+pub mod checkpoint;
 pub mod clusters;
 pub mod engine;
 pub mod geometry;
@@ -17,6 +18,7 @@ pub mod xyz;
 /// A `D`-dimensional vector of `f64`; `D ∈ {2, 3}`.
 pub type Vector<const D: usize> = nalgebra::SVector<f64, D>;
 
+pub use checkpoint::{Checkpoint, CheckpointError, Dec, Enc};
 pub use engine::{Engine, EngineError, Target};
 pub use geometry::PeriodicBox;
 pub use scene::{Scene, SceneError};

@@ -4,7 +4,7 @@
 
 use crate::collision::{collide, pair_time, pair_time_within, CollisionOutcome};
 use crate::queue::Tournament;
-use hardsoft_core::{Engine, EngineError, PeriodicBox, State, Target, Vector};
+use hardsoft_core::{Checkpoint, CheckpointError, Dec, Enc, Engine, EngineError, PeriodicBox, State, Target, Vector};
 
 /// No partner: the pending event is a cell crossing (or nothing).
 const NONE: u32 = u32::MAX;
@@ -126,16 +126,6 @@ impl<const D: usize> EdEngine<D> {
         let ncell = (length / sigma_max).floor() as usize;
         // Fewer than three cells per side would make neighbour cells repeat.
         let ncell = if ncell < 3 { 1 } else { ncell.min(1 << 10) };
-        // One cell: every pair is checked at all 3^D images, and particles
-        // are rescanned as they move (see `crossing`).
-        let images = if ncell == 1 {
-            hardsoft_core::state::neighbour_offsets::<D>(3)
-                .into_iter()
-                .map(|o| Vector::<D>::from_fn(|k, _| o[k] as f64 * length))
-                .collect()
-        } else {
-            vec![Vector::<D>::zeros()]
-        };
         let ncells = ncell.pow(D as u32);
         let mut e = Self {
             pbox: state.pbox,
@@ -167,21 +157,14 @@ impl<const D: usize> EdEngine<D> {
             prev: vec![NONE; n],
             stencil: Vec::new(),
             slabs: Vec::new(),
-            images,
+            images: Vec::new(),
             queue: Tournament::new(n),
             time: state.time,
             counters: EdCounters::default(),
             virial: 0.0,
             rapid_dt: 0.0,
         };
-        let digits = |o: &[isize; D]| -> [u8; D] { std::array::from_fn(|k| (o[k] + 1) as u8) };
-        e.stencil = hardsoft_core::state::neighbour_offsets::<D>(ncell).iter().map(digits).collect();
-        e.slabs = (0..2 * D)
-            .map(|dir| {
-                let (axis, digit) = (dir / 2, if dir % 2 == 1 { 2 } else { 0 });
-                e.stencil.iter().copied().filter(|d| d[axis] == digit).collect()
-            })
-            .collect();
+        e.derive_geometry();
         for i in 0..n {
             let c = e.cell_of(&e.body[i].x);
             e.cell[i] = c as u32;
@@ -190,6 +173,29 @@ impl<const D: usize> EdEngine<D> {
         e.update_rapid_dt();
         e.predict_all();
         Ok(e)
+    }
+
+    /// The stencils and image shifts, which follow from `ncell` and `length`.
+    fn derive_geometry(&mut self) {
+        let (ncell, length) = (self.ncell, self.length);
+        let digits = |o: &[isize; D]| -> [u8; D] { std::array::from_fn(|k| (o[k] + 1) as u8) };
+        self.stencil = hardsoft_core::state::neighbour_offsets::<D>(ncell).iter().map(digits).collect();
+        self.slabs = (0..2 * D)
+            .map(|dir| {
+                let (axis, digit) = (dir / 2, if dir % 2 == 1 { 2 } else { 0 });
+                self.stencil.iter().copied().filter(|d| d[axis] == digit).collect()
+            })
+            .collect();
+        // One cell: every pair is checked at all 3^D images, and particles
+        // are rescanned as they move (see `crossing`).
+        self.images = if ncell == 1 {
+            hardsoft_core::state::neighbour_offsets::<D>(3)
+                .into_iter()
+                .map(|o| Vector::<D>::from_fn(|k, _| o[k] as f64 * length))
+                .collect()
+        } else {
+            vec![Vector::<D>::zeros()]
+        };
     }
 
     pub fn config(&self) -> EdConfig {
@@ -600,8 +606,11 @@ impl<const D: usize> EdEngine<D> {
     }
 
     /// Runs until the `c`-th binary collision has happened (not beyond).
-    fn run_to_collisions(&mut self, c: u64) -> Result<(), EngineError> {
-        while self.counters.collisions < c {
+    fn run_to_collisions(&mut self, c: u64, budget: u64) -> Result<bool, EngineError> {
+        for _ in 0..budget {
+            if self.counters.collisions >= c {
+                return Ok(true);
+            }
             if !self.step(f64::INFINITY)? {
                 return Err(EngineError::Unphysical {
                     time: self.time,
@@ -609,7 +618,7 @@ impl<const D: usize> EdEngine<D> {
                 });
             }
         }
-        Ok(())
+        Ok(self.counters.collisions >= c)
     }
 }
 
@@ -623,15 +632,26 @@ impl<const D: usize> Engine<D> for EdEngine<D> {
     }
 
     fn advance(&mut self, target: Target) -> Result<(), EngineError> {
+        while !self.advance_some(target, u64::MAX)? {}
+        Ok(())
+    }
+
+    /// Events one at a time, so stopping after any of them and calling
+    /// again continues exactly as one call would.
+    fn advance_some(&mut self, target: Target, budget: u64) -> Result<bool, EngineError> {
         match target {
             Target::Time(t) => {
-                while self.step(t)? {}
-                if t > self.time {
-                    self.time = t;
+                for _ in 0..budget {
+                    if !self.step(t)? {
+                        if t > self.time {
+                            self.time = t;
+                        }
+                        return Ok(true);
+                    }
                 }
-                Ok(())
+                Ok(false)
             }
-            Target::Collisions(c) => self.run_to_collisions(c),
+            Target::Collisions(c) => self.run_to_collisions(c, budget),
         }
     }
 
@@ -662,5 +682,112 @@ impl<const D: usize> Engine<D> for EdEngine<D> {
             velocities: self.body.iter().map(|b| b.v).collect(),
             meta: Vec::new(),
         }
+    }
+}
+
+impl<const D: usize> Checkpoint for EdEngine<D> {
+    /// Every field as it is, the calendar and the cell lists' order
+    /// included (both decide which of two equal times is taken first).
+    fn save(&self, e: &mut Enc) {
+        e.str("ed");
+        e.usize(D);
+        for x in [self.length, self.mass, self.config.restitution, self.config.contact_time] {
+            e.f64(x);
+        }
+        for x in [self.sigma_ref, self.growth, self.t_ref, self.cell_width, self.time, self.virial, self.rapid_dt] {
+            e.f64(x);
+        }
+        e.usize(self.ncell);
+        let c = self.counters;
+        for x in [c.collisions, c.tc_elastic, c.crossings, c.stale] {
+            e.u64(x);
+        }
+        e.seq(&self.body, |e, b| {
+            e.vector(&b.x);
+            e.vector(&b.v);
+            e.f64(b.t);
+        });
+        e.u64s(&self.count);
+        e.f64s(&self.last_collision);
+        e.u32s(&self.rapid);
+        e.u32s(&self.cell);
+        e.f64s(&self.coll_time);
+        e.u32s(&self.coll_partner);
+        e.u64s(&self.coll_stamp);
+        e.f64s(&self.cross_time);
+        e.bytes(&self.cross_dir);
+        e.u32s(&self.head);
+        e.u32s(&self.next);
+        e.u32s(&self.prev);
+        self.queue.save(e);
+    }
+
+    fn load(d: &mut Dec) -> Result<Self, CheckpointError> {
+        let tag = d.string()?;
+        if tag != "ed" {
+            return Err(CheckpointError::Invalid(format!("a snapshot of the `{tag}` engine, read as ED")));
+        }
+        let dim = d.usize()?;
+        if dim != D {
+            return Err(CheckpointError::Invalid(format!("an ED engine of dimension {dim}, read as {D}")));
+        }
+        let (length, mass, restitution, contact_time) = (d.f64()?, d.f64()?, d.f64()?, d.f64()?);
+        let (sigma_ref, growth, t_ref, cell_width) = (d.f64()?, d.f64()?, d.f64()?, d.f64()?);
+        let (time, virial, rapid_dt) = (d.f64()?, d.f64()?, d.f64()?);
+        let ncell = d.usize()?;
+        let counters = EdCounters { collisions: d.u64()?, tc_elastic: d.u64()?, crossings: d.u64()?, stale: d.u64()? };
+        let body = d.seq(8 * (2 * D + 1), |d| Ok(Body { x: d.vector()?, v: d.vector()?, t: d.f64()? }))?;
+        let mut e = Self {
+            pbox: PeriodicBox { length },
+            length,
+            mass,
+            config: EdConfig { restitution, contact_time },
+            sigma_ref,
+            growth,
+            t_ref,
+            body,
+            count: d.u64s()?,
+            last_collision: d.f64s()?,
+            rapid: d.u32s()?,
+            cell: d.u32s()?,
+            coll_time: d.f64s()?,
+            coll_partner: d.u32s()?,
+            coll_stamp: d.u64s()?,
+            cross_time: d.f64s()?,
+            cross_dir: d.bytes()?.to_vec(),
+            ncell,
+            cell_width,
+            head: d.u32s()?,
+            next: d.u32s()?,
+            prev: d.u32s()?,
+            stencil: Vec::new(),
+            slabs: Vec::new(),
+            images: Vec::new(),
+            queue: Tournament::load(d)?,
+            time,
+            counters,
+            virial,
+            rapid_dt,
+        };
+        let n = e.body.len();
+        let per_particle = [
+            e.count.len(),
+            e.last_collision.len(),
+            e.rapid.len(),
+            e.cell.len(),
+            e.coll_time.len(),
+            e.coll_partner.len(),
+            e.coll_stamp.len(),
+            e.cross_time.len(),
+            e.cross_dir.len(),
+            e.next.len(),
+            e.prev.len(),
+        ];
+        let ncells = u32::try_from(ncell).ok().and_then(|c| c.checked_pow(D as u32)).map(|c| c as usize);
+        if n < 2 || per_particle.iter().any(|&l| l != n) || ncells != Some(e.head.len()) || e.queue.min().0 >= n {
+            return Err(CheckpointError::Invalid(format!("ED arrays do not fit {n} particles in {ncell}^{D} cells")));
+        }
+        e.derive_geometry();
+        Ok(e)
     }
 }

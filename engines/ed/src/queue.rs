@@ -4,6 +4,8 @@
 //! allocation per event; an update stops as soon as a match result is
 //! unchanged.
 
+use hardsoft_core::{CheckpointError, Dec, Enc};
+
 pub struct Tournament {
     leaves: usize,
     /// Implicit binary tree: node `n` has children `2n`, `2n+1`; leaf `i` is
@@ -61,6 +63,24 @@ impl Tournament {
 
     pub fn key(&self, i: usize) -> f64 {
         self.nodes[self.leaves + i].0
+    }
+
+    /// Every node as it is (a checkpoint).
+    pub fn save(&self, e: &mut Enc) {
+        e.usize(self.leaves);
+        e.seq(&self.nodes, |e, (k, i)| {
+            e.f64(*k);
+            e.u32(*i);
+        });
+    }
+
+    pub fn load(d: &mut Dec) -> Result<Self, CheckpointError> {
+        let leaves = d.usize()?;
+        let nodes = d.seq(12, |d| Ok((d.f64()?, d.u32()?)))?;
+        if !leaves.is_power_of_two() || nodes.len() != 2 * leaves {
+            return Err(CheckpointError::Invalid(format!("tournament of {} nodes for {leaves} leaves", nodes.len())));
+        }
+        Ok(Self { leaves, nodes })
     }
 }
 

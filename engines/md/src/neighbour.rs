@@ -13,7 +13,7 @@
 //! `{−L, 0, L}`. Positions are wrapped only when the list is rebuilt, so a
 //! pair's shift stays valid between builds (as LAMMPS ghost atoms do).
 
-use hardsoft_core::Vector;
+use hardsoft_core::{CheckpointError, Dec, Enc, Vector};
 use rayon::prelude::*;
 
 /// A candidate partner of one cell's particles: index, position with the
@@ -40,6 +40,13 @@ pub(crate) struct Pair {
 }
 
 impl Pair {
+    pub(crate) fn save(self, e: &mut Enc) {
+        e.u32(self.i);
+        e.u32(self.packed);
+    }
+    pub(crate) fn load(d: &mut Dec) -> Result<Self, CheckpointError> {
+        Ok(Self { i: d.u32()?, packed: d.u32()? })
+    }
     fn new(i: u32, j: u32, code: u8) -> Self {
         Self { i, packed: j | (u32::from(code) << INDEX_BITS) }
     }
@@ -157,6 +164,29 @@ impl<const D: usize> Builder<D> {
             + b(&self.blocks)
             + blocks
             + b(&self.row_start)
+    }
+
+    /// What is not rebuilt by the next [`Builder::build`]: the grid's
+    /// parameters, the current cutoff, and the rows of the current list.
+    pub fn save(&self, e: &mut Enc, particles: usize) {
+        e.f64(self.length);
+        e.f64(self.grid_cutoff);
+        e.f64(self.cutoff);
+        e.usize(particles);
+        e.u32s(&self.row_start);
+    }
+
+    pub fn load(d: &mut Dec) -> Result<Self, CheckpointError> {
+        let (length, grid_cutoff, cutoff, particles) = (d.f64()?, d.f64()?, d.f64()?, d.usize()?);
+        if !(length >= 2.0 * grid_cutoff && grid_cutoff > 0.0 && particles <= MAX_INDEX) {
+            return Err(CheckpointError::Invalid(format!(
+                "neighbour grid of cutoff {grid_cutoff} in a box of {length} for {particles} particles"
+            )));
+        }
+        let mut b = Self::new(length, grid_cutoff, particles);
+        b.cutoff = cutoff;
+        b.row_start = d.u32s()?;
+        Ok(b)
     }
 
     pub fn cells_per_side(&self) -> usize {

@@ -1,0 +1,75 @@
+//! A checkpoint taken between any two steps and read back continues bit for
+//! bit as the uninterrupted engine does (issue 10: resumed runs must give
+//! byte-identical data files).
+
+use hardsoft_core::lattice::lattice_start;
+use hardsoft_core::{theory, Checkpoint, Dec, Enc, Engine, Target};
+use hardsoft_md::{MdConfig, MdEngine};
+
+fn snapshot<E: Checkpoint>(e: &E) -> Vec<u8> {
+    let mut enc = Enc::new();
+    e.save(&mut enc);
+    enc.seal()
+}
+
+fn restore<E: Checkpoint>(file: &[u8]) -> E {
+    let mut d = Dec::unseal(file).expect("a sealed snapshot");
+    let e = E::load(&mut d).expect("a snapshot of this engine");
+    d.finish().expect("every byte read");
+    e
+}
+
+fn check<const D: usize>(n: usize, nu: f64, restitution: f64, clamp: bool) {
+    let state = lattice_start::<D>(n, nu, 5);
+    let tc = 0.3 * theory::enskog_time(D, nu, 1.0, 1.0, 1.0);
+    let config = MdConfig { contact_time: tc, restitution, dt: tc / 20.0, clamp, max_overlap: 0.5 };
+    let t_end = 8.0 * theory::enskog_time(D, nu, 1.0, 1.0, 1.0);
+    let mut whole = MdEngine::<D>::new(&state, config).unwrap();
+    whole.advance(Target::Time(t_end)).unwrap();
+    assert!(whole.neighbour_rebuilds() > 3 && whole.collisions() > n as u64, "the run must rebuild and collide");
+
+    // Interrupted at uneven step counts, each time through a file image.
+    let mut resumed = MdEngine::<D>::new(&state, config).unwrap();
+    let mut chunk = 1;
+    loop {
+        let done = resumed.advance_some(Target::Time(t_end), chunk).unwrap();
+        let file = snapshot(&resumed);
+        resumed = restore(&file);
+        assert_eq!(snapshot(&resumed), file, "a restored engine saves the same bytes");
+        if done {
+            break;
+        }
+        chunk = chunk * 3 + 1;
+    }
+    assert_eq!(resumed.steps(), whole.steps());
+    assert!(snapshot(&resumed) == snapshot(&whole), "{D}D r = {restitution}: the resumed engine differs");
+    assert_eq!(resumed.kinetic_energy().to_bits(), whole.kinetic_energy().to_bits());
+    assert_eq!(resumed.multi_contact_fraction().to_bits(), whole.multi_contact_fraction().to_bits());
+    // And the same by collision targets.
+    let c = whole.collisions() + n as u64;
+    whole.advance(Target::Collisions(c)).unwrap();
+    while !resumed.advance_some(Target::Collisions(c), 7).unwrap() {
+        resumed = restore(&snapshot(&resumed));
+    }
+    assert!(snapshot(&resumed) == snapshot(&whole));
+}
+
+#[test]
+fn a_resumed_3d_gas_takes_the_same_steps() {
+    check::<3>(1000, 0.3, 0.7, false);
+}
+
+#[test]
+fn a_resumed_2d_gas_takes_the_same_steps() {
+    check::<2>(800, 0.4, 0.5, true);
+}
+
+#[test]
+fn a_snapshot_of_the_other_dimension_is_refused() {
+    let state = lattice_start::<3>(64, 0.2, 1);
+    let tc = 0.1;
+    let config = MdConfig { contact_time: tc, restitution: 0.9, dt: tc / 20.0, clamp: false, max_overlap: 0.5 };
+    let file = snapshot(&MdEngine::<3>::new(&state, config).unwrap());
+    let mut d = Dec::unseal(&file).unwrap();
+    assert!(MdEngine::<2>::load(&mut d).is_err());
+}
