@@ -74,9 +74,19 @@ fn codes(code: &str) -> anyhow::Result<Vec<hardsoft_validation::reference::Refer
 enum Command {
     /// Run a scene: write scene.toml, initial_state.txt, one CSV per engine
     /// (ed.csv, md.csv), summary.json and provenance.json into one folder.
+    ///
+    /// A run writes a checkpoint into DIR/checkpoint/ every `[output]
+    /// checkpoint_minutes` (default 10) and on SIGINT/SIGTERM (a second
+    /// signal ends it at once); `hardsoft run --resume DIR` continues it to
+    /// the same data files an uninterrupted run writes.
     Run {
         /// Scene file (TOML) or built-in scene name.
-        scene: String,
+        #[arg(required_unless_present = "resume")]
+        scene: Option<String>,
+        /// Continue the interrupted run in DIR from its checkpoint (scene and
+        /// options are the ones it was started with).
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "out", "state", "force", "rerun_references"])]
+        resume: Option<PathBuf>,
         /// Output folder [default: runs/<scene name>].
         #[arg(long)]
         out: Option<PathBuf>,
@@ -253,6 +263,14 @@ fn main() -> ExitCode {
     match real_main() {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(1),
+        // Stopped by a signal after writing the checkpoint: 128 + SIGINT.
+        Err(e) if hardsoft_validation::checkpoint::is_interrupted(&e) => {
+            match e.chain().find_map(|c| c.downcast_ref::<hardsoft_validation::checkpoint::Interrupted>()) {
+                Some(i) => eprintln!("hardsoft: {i}"),
+                None => eprintln!("hardsoft: {e:#}"),
+            }
+            ExitCode::from(130)
+        }
         Err(e) => {
             eprintln!("hardsoft: error: {e:#}");
             ExitCode::FAILURE
@@ -263,12 +281,24 @@ fn main() -> ExitCode {
 /// `Ok(false)`: ran, but a gate failed.
 fn real_main() -> anyhow::Result<bool> {
     match Cli::parse().command {
-        Command::Run { scene, out, state, force, quiet, rerun_references } => {
-            let (name, scene) = scenes::load(&scene)?;
-            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&name));
-            let opts =
-                run::RunOptions { state, force, progress: !quiet, rerun_references, ..run::RunOptions::new(out) };
-            let result = run::run(&name, &scene, &opts)?;
+        Command::Run { scene, resume, out, state, force, quiet, rerun_references } => {
+            hardsoft_validation::checkpoint::install_signal_handlers();
+            let result = match (resume, scene) {
+                (Some(dir), _) => run::resume(&dir, !quiet)?,
+                (None, Some(scene)) => {
+                    let (name, scene) = scenes::load(&scene)?;
+                    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&name));
+                    let opts = run::RunOptions {
+                        state,
+                        force,
+                        progress: !quiet,
+                        rerun_references,
+                        ..run::RunOptions::new(out)
+                    };
+                    run::run(&name, &scene, &opts)?
+                }
+                (None, None) => anyhow::bail!("give a SCENE, or --resume DIR"),
+            };
             println!("{}", run::describe(&result));
             Ok(true)
         }

@@ -11,6 +11,7 @@
 //! interval (`rate_window=` in the file; 0 at t = 0, where no interval
 //! exists yet).
 
+use crate::checkpoint::{load_table, save_table};
 use crate::output::{num, opt_num, write_atomic, Table};
 use crate::run::Grid;
 use crate::snapshot::{render_png, View};
@@ -18,7 +19,7 @@ use anyhow::Context;
 use hardsoft_core::clusters::find_clusters;
 use hardsoft_core::scene::EngineKind;
 use hardsoft_core::xyz::Snapshot;
-use hardsoft_core::{theory, Engine, Scene};
+use hardsoft_core::{theory, CheckpointError, Dec, Enc, Engine, Scene};
 use serde_json::{json, Value};
 use statrs::distribution::{ContinuousCDF, StudentsT};
 use std::path::{Path, PathBuf};
@@ -139,6 +140,39 @@ impl SpatialObserver {
             error: None,
             last_row: None,
         })
+    }
+
+    /// What carries from sample to sample (a checkpoint); the rest follows
+    /// from the scene and the grid.
+    pub fn save(&self, e: &mut Enc) {
+        save_table(e, &self.clusters);
+        save_table(e, &self.sizes);
+        e.seq(&self.last_sizes, |e, r| e.strings(r));
+        e.u64s(&self.prev_counts);
+        e.f64(self.prev_t);
+        e.usize(self.sample);
+        e.strings(&self.files);
+        e.f64(self.wall);
+        e.str(&self.error.as_ref().map(|e| format!("{e:#}")).unwrap_or_default());
+        e.bool(self.last_row.is_some());
+        e.strings(self.last_row.as_deref().unwrap_or(&[]));
+    }
+
+    pub fn load(&mut self, d: &mut Dec) -> Result<(), CheckpointError> {
+        self.clusters = load_table(d)?;
+        self.sizes = load_table(d)?;
+        self.last_sizes = d.seq(8, |d| d.strings())?;
+        self.prev_counts = d.u64s()?;
+        self.prev_t = d.f64()?;
+        self.sample = d.usize()?;
+        self.files = d.strings()?;
+        self.wall = d.f64()?;
+        let error = d.string()?;
+        self.error = (!error.is_empty()).then(|| anyhow::anyhow!(error));
+        let has_row = d.bool()?;
+        let row = d.strings()?;
+        self.last_row = has_row.then_some(row);
+        Ok(())
     }
 
     /// Called at every sample, after the engine reached it.

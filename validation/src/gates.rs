@@ -107,6 +107,7 @@ impl Runner {
             force: true,
             progress: false,
             break_tc_rule: self.faults.break_tc_rule,
+            resume: false,
             rerun_references: false,
         };
         run::run(name, &scene, &opts)?;

@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod calibrate;
+pub mod checkpoint;
 pub mod clusters;
 pub mod gates;
 pub mod limits;

@@ -2,14 +2,14 @@
 //! columns plus contact statistics, and the derived contact law in the
 //! summary.
 
+use crate::checkpoint::Task;
 use crate::output::num;
-use crate::run::{final_values, progress_bar, sample_series, EngineRun, Grid};
+use crate::run::{final_values, progress_bar, sample_series, Columns, EngineRun, Grid, Sampled};
 use hardsoft_core::scene::EngineKind;
-use hardsoft_core::{Engine, EngineError, Scene, State};
+use hardsoft_core::{CheckpointError, Dec, Enc, Engine, EngineError, Scene, State};
 use hardsoft_md::{effective_contact, ContactLaw, MdConfig, MdEngine};
 use serde_json::json;
 use std::path::Path;
-use std::time::Instant;
 
 /// The step guard of a run, beyond the engine's linear stability limit:
 /// just inside that limit velocity Verlet with half-step damping is stable
@@ -42,30 +42,63 @@ pub fn check_step(law: &ContactLaw, dt: f64, diameter: f64) -> Result<(), Engine
     Ok(())
 }
 
-pub fn run_md<const D: usize>(scene: &Scene, state: &State<D>, grid: &Grid, out: &Path, progress: bool) -> EngineRun {
+/// The MD columns: contact statistics, and the spatial observables.
+struct MdColumns<'a> {
+    scene: &'a Scene,
+    spatial: Option<crate::clusters::SpatialObserver>,
+}
+
+impl<const D: usize> Columns<MdEngine<D>> for MdColumns<'_> {
+    fn names(&self) -> Vec<&'static str> {
+        vec!["contacts_per_particle", "multi_contact_fraction", "max_overlap"]
+    }
+
+    fn row(&mut self, md: &mut MdEngine<D>) -> Vec<String> {
+        if let Some(o) = self.spatial.as_mut() {
+            o.observe::<D, _>(md, self.scene);
+        }
+        vec![num(md.contacts_per_particle()), num(md.multi_contact_fraction()), num(md.take_max_overlap())]
+    }
+
+    fn save(&self, e: &mut Enc) {
+        if let Some(o) = &self.spatial {
+            o.save(e);
+        }
+    }
+
+    fn load(&mut self, d: &mut Dec) -> Result<(), CheckpointError> {
+        if let Some(o) = self.spatial.as_mut() {
+            o.load(d)?;
+        }
+        Ok(())
+    }
+}
+
+pub fn run_md<const D: usize>(
+    scene: &Scene,
+    state: &State<D>,
+    grid: &Grid,
+    out: &Path,
+    progress: bool,
+    task: &mut Task,
+) -> EngineRun {
     let config = MdConfig::from_scene(scene)?;
-    let mut md = MdEngine::new(state, config)?;
-    let law = *md.contact_law();
-    check_step(&law, config.dt, state.diameter)?;
     let pb = progress_bar(progress, scene.output.samples as u64, "md");
-    let t0 = Instant::now();
-    let mut spatial = crate::clusters::SpatialObserver::new(scene, grid, out, EngineKind::Md);
-    let (table, error) = sample_series::<D, _>(
-        &mut md,
-        scene,
-        grid,
-        &["contacts_per_particle", "multi_contact_fraction", "max_overlap"],
-        |md| {
-            if let Some(o) = spatial.as_mut() {
-                o.observe::<D, _>(md, scene);
-            }
-            vec![num(md.contacts_per_particle()), num(md.multi_contact_fraction()), num(md.take_max_overlap())]
-        },
-        &pb,
-    );
-    let wall = t0.elapsed().as_secs_f64();
+    let columns = MdColumns { scene, spatial: crate::clusters::SpatialObserver::new(scene, grid, out, EngineKind::Md) };
+    let csv = out.join("md.csv");
+    // Steps per chunk between checkpoint checks: about 2^20 atom-steps.
+    let budget = ((1u64 << 20) / scene.particles.max(1) as u64).max(1);
+    // The engine's own checks (the linear stability limit) come first.
+    let make = || {
+        let md = MdEngine::new(state, config)?;
+        check_step(md.contact_law(), config.dt, state.diameter)?;
+        Ok(md)
+    };
+    let Sampled { engine: md, columns, table, error, wall_s: wall } =
+        sample_series::<D, _, _>(make, columns, scene, grid, budget, &pb, task, &csv)?;
     pb.finish_and_clear();
-    table.write(&out.join("md.csv"))?;
+    table.write(&csv)?;
+    let law = *md.contact_law();
     let atom_steps = md.steps() as f64 * scene.particles as f64;
     let mut summary = json!({
         "final": final_values(&table),
@@ -83,7 +116,7 @@ pub fn run_md<const D: usize>(scene: &Scene, state: &State<D>, grid: &Grid, out:
         "max_overlap": md.max_overlap_run(),
         "stability_limit_dt": law.stability_limit(),
     });
-    if let Some(o) = spatial {
+    if let Some(o) = columns.spatial {
         summary["spatial"] = o.finish()?;
     }
     if law.clamp() {

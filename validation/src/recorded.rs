@@ -70,6 +70,7 @@ pub fn reduced_scene(scene: &Scene, code: ReferenceCode) -> Scene {
     // Neither changes what the code computes.
     s.limits = Default::default();
     s.calibrate = None;
+    s.output.checkpoint_minutes = hardsoft_core::scene::Output::default().checkpoint_minutes;
     s
 }
 
@@ -218,6 +219,7 @@ pub fn record(
         force: true,
         progress,
         break_tc_rule: false,
+        resume: false,
         rerun_references: true,
     };
     let result = run::run(name, &reduced, &opts);
@@ -326,6 +328,7 @@ pub fn compare(rec: &Recording, work: &Path, progress: bool) -> anyhow::Result<C
         force: true,
         progress,
         break_tc_rule: false,
+        resume: false,
         rerun_references: true,
     };
     run::run(&rec.scene, &scene, &opts)?;

@@ -1,11 +1,12 @@
 //! `hardsoft run`: scene → shared initial state → engine(s) → time series,
 //! written into one folder.
 
+use crate::checkpoint::{check_stop, load_table, save_table, Checkpoints, Interrupted, RunIdentity, Task};
 use crate::output::{num, opt_num, write_atomic, write_json, Table};
 use crate::reference::{self, PairStyle, ReferenceCode, ReferenceOptions};
 use anyhow::{bail, Context};
 use hardsoft_core::scene::{EngineKind, Spacing, StopAt};
-use hardsoft_core::{Engine, EngineError, Scene, State, Target};
+use hardsoft_core::{Checkpoint, CheckpointError, Dec, Enc, Engine, EngineError, Scene, State, Target};
 use hardsoft_ed::{init::initial_state, EdConfig, EdEngine};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -33,6 +34,9 @@ pub struct RunOptions {
     /// Run LAMMPS/LIGGGHTS even where a recording of the same work exists
     /// in `reference/data/` (see [`crate::recorded`]).
     pub rerun_references: bool,
+    /// Continue the interrupted run in `out` from its checkpoint
+    /// ([`crate::checkpoint`]).
+    pub resume: bool,
 }
 
 impl RunOptions {
@@ -46,6 +50,7 @@ impl RunOptions {
             progress: false,
             break_tc_rule: false,
             rerun_references: false,
+            resume: false,
         }
     }
 }
@@ -72,18 +77,71 @@ pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunRe
     }
     // Memory and time: refused up front when they cannot fit.
     crate::limits::check(scene, rayon::current_num_threads())?;
-    prepare_folder(&opts.out, opts.force)?;
-    match scene.dim {
-        2 => run_dim::<2>(name, scene, opts),
-        3 => run_dim::<3>(name, scene, opts),
+    prepare_folder(&opts.out, opts.force, opts.resume)?;
+    let identity = RunIdentity {
+        name: name.to_string(),
+        scene_toml: scene.to_toml(),
+        rerun_references: opts.rerun_references,
+        break_tc_rule: opts.break_tc_rule,
+        state: opts.state.clone(),
+        build: RunIdentity::this_build(),
+        command_line: std::env::args().collect(),
+    };
+    let ck = Checkpoints::open(&opts.out, &identity, scene.output.checkpoint_minutes, opts.resume)?;
+    let result = match scene.dim {
+        2 => run_dim::<2>(name, scene, opts, &ck),
+        3 => run_dim::<3>(name, scene, opts, &ck),
         d => bail!("dim = {d} must be 2 or 3"),
+    };
+    // A finished run (ok or failed: summary.json says which) needs no
+    // checkpoint; an interrupted one keeps it.
+    if opts.out.join("summary.json").exists() {
+        ck.finish()?;
+    }
+    // Whichever task noticed the stop, the message names the run's folder.
+    match result {
+        Err(e) if crate::checkpoint::is_interrupted(&e) => Err(Interrupted { dir: opts.out.clone() }.into()),
+        r => r,
     }
 }
 
-fn prepare_folder(out: &Path, force: bool) -> anyhow::Result<()> {
-    if out.join("summary.json").exists() && !force {
+/// `hardsoft run --resume DIR`: the scene and options stored with the
+/// checkpoint, continued.
+pub fn resume(out: &Path, progress: bool) -> anyhow::Result<RunResult> {
+    if out.join("summary.json").exists() {
+        bail!("{} holds a finished run (summary.json): nothing to resume", out.display());
+    }
+    let id = RunIdentity::read(out)?;
+    let scene = Scene::from_toml(&id.scene_toml).context("the scene stored with the checkpoint")?;
+    let opts = RunOptions {
+        state: id.state.clone(),
+        progress,
+        rerun_references: id.rerun_references,
+        break_tc_rule: id.break_tc_rule,
+        resume: true,
+        ..RunOptions::new(out)
+    };
+    run(&id.name, &scene, &opts)
+}
+
+fn prepare_folder(out: &Path, force: bool, resume: bool) -> anyhow::Result<()> {
+    let finished = out.join("summary.json").exists();
+    if resume {
+        if finished {
+            bail!("{} holds a finished run (summary.json): nothing to resume", out.display());
+        }
+        return Ok(());
+    }
+    if finished && !force {
         bail!(
             "{} already holds a run (summary.json); choose another --out or pass --force to overwrite it",
+            out.display()
+        );
+    }
+    if out.join(crate::checkpoint::DIR).exists() && !force {
+        bail!(
+            "{} holds an interrupted run: continue it with `hardsoft run --resume {}`, or pass --force to start over",
+            out.display(),
             out.display()
         );
     }
@@ -116,8 +174,10 @@ pub fn obtain_state<const D: usize>(
         return Ok((s, json!({ "source": p.display().to_string() })));
     }
     let pb = progress_bar(progress, 1000, "thermalize");
+    // Stops on a signal; a resumed run thermalizes again (deterministic).
     let (s, prep) = initial_state::<D>(scene, &mut |done, total| {
         pb.set_position((done * 1000).checked_div(total).unwrap_or(1000));
+        !crate::checkpoint::stop_requested()
     })?;
     pb.finish_and_clear();
     Ok((
@@ -221,7 +281,12 @@ fn replica_dir(base: &Path, replicas: usize, k: usize) -> PathBuf {
     }
 }
 
-fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunResult> {
+fn run_dim<const D: usize>(
+    name: &str,
+    scene: &Scene,
+    opts: &RunOptions,
+    ck: &Checkpoints,
+) -> anyhow::Result<RunResult> {
     let started = Instant::now();
     let out = &opts.out;
     let m = scene.replicas;
@@ -234,15 +299,27 @@ fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyh
         .into_par_iter()
         .map(|k| {
             let t = Instant::now();
+            let dir = replica_dir(out, m, k);
+            let task = ck.task(&format!("state-{k}"));
+            if let Some(bytes) = task.finished()? {
+                return resumed_start::<D>(&task, &bytes, &dir.join(STATE_FILE));
+            }
+            check_stop(out)?;
             let mut sk = scene.clone();
             sk.seed = scene.replica_seed(k);
-            let (state, info) = obtain_state::<D>(&sk, opts.state.as_deref(), opts.progress && m == 1)?;
+            let (state, info) = obtain_state::<D>(&sk, opts.state.as_deref(), opts.progress && m == 1)
+                .map_err(|e| if is_stopped(&e) { Interrupted { dir: out.clone() }.into() } else { e })?;
             let text = state.to_text();
-            let dir = replica_dir(out, m, k);
             std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
             write_atomic(&dir.join(STATE_FILE), text.as_bytes())?;
             let sha = hardsoft_core::state::sha256_hex(text.as_bytes());
-            Ok(Start { state, sha, info, wall: t.elapsed().as_secs_f64() })
+            let wall = t.elapsed().as_secs_f64();
+            let mut record = Enc::new();
+            record.str(&sha);
+            record.str(&info.to_string());
+            record.f64(wall);
+            task.complete(record)?;
+            Ok(Start { state, sha, info, wall })
         })
         .collect::<anyhow::Result<_>>()?;
 
@@ -278,6 +355,7 @@ fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyh
                     opts.progress && m == 1,
                     opts.break_tc_rule,
                     &recorded,
+                    &|kind: EngineKind| ck.task(&format!("{ci}-{k}-{}", kind.name())),
                 );
                 pb.inc(1);
                 r
@@ -346,11 +424,11 @@ fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyh
         sweep_rows.write(&out.join("sweep.csv"))?;
     }
     let init_wall: f64 = starts.iter().map(|s| s.wall).sum();
-    let provenance = json!({
+    let mut provenance = json!({
         "program": "hardsoft",
         "version": env!("CARGO_PKG_VERSION"),
         "git_commit": env!("HARDSOFT_GIT_COMMIT"),
-        "command_line": std::env::args().collect::<Vec<_>>(),
+        "command_line": ck.identity.command_line,
         "scene": name,
         "seed": scene.seed,
         "replica_seeds": (0..m).map(|k| scene.replica_seed(k)).collect::<Vec<_>>(),
@@ -369,6 +447,9 @@ fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyh
         "references": references,
         "wall_s": { "initial_states": init_wall, "total": started.elapsed().as_secs_f64() },
     });
+    if opts.resume {
+        provenance["resumed_with"] = json!(std::env::args().collect::<Vec<_>>());
+    }
     write_json(&out.join("provenance.json"), &provenance)?;
     let mut summary = if sweep {
         json!({
@@ -388,7 +469,26 @@ fn run_dim<const D: usize>(name: &str, scene: &Scene, opts: &RunOptions) -> anyh
     Ok(RunResult { out: out.clone(), summary })
 }
 
-/// Every engine of the scene from one initial state, into `dir`.
+/// A replica's initial state from the record of a finished task and the
+/// state file it wrote (checked against the recorded SHA-256).
+fn resumed_start<const D: usize>(task: &Task, record: &[u8], file: &Path) -> anyhow::Result<Start<D>> {
+    let (sha, info, wall) = task.decode_done(record, |d| Ok((d.string()?, d.string()?, d.f64()?)))?;
+    let text = std::fs::read(file).with_context(|| format!("cannot read {}", file.display()))?;
+    let actual = hardsoft_core::state::sha256_hex(&text);
+    if actual != sha {
+        bail!("{} has SHA-256 {actual}, but the checkpoint recorded {sha}: the file was changed", file.display());
+    }
+    let state = State::<D>::read(file)?;
+    Ok(Start { state, sha, info: serde_json::from_str(&info)?, wall })
+}
+
+fn is_stopped(e: &anyhow::Error) -> bool {
+    matches!(e.downcast_ref::<hardsoft_core::EngineError>(), Some(hardsoft_core::EngineError::Stopped))
+}
+
+/// Every engine of the scene from one initial state, into `dir`; an engine
+/// finished before an interruption is taken from its checkpoint record.
+#[allow(clippy::too_many_arguments)]
 fn run_engines<const D: usize>(
     scene: &Scene,
     state: &State<D>,
@@ -397,13 +497,27 @@ fn run_engines<const D: usize>(
     progress: bool,
     break_tc_rule: bool,
     recorded: &dyn Fn(ReferenceCode) -> Option<crate::recorded::RecordedRun>,
+    task_of: &dyn Fn(EngineKind) -> Task,
 ) -> anyhow::Result<Vec<EngineOutcome>> {
     let mut out = Vec::new();
     for kind in &scene.engines {
+        let mut task = task_of(*kind);
+        if let Some(bytes) = task.finished()? {
+            let (summary, table, error) = task.decode_done(&bytes, |d| {
+                let summary = d.string()?;
+                let table = load_table(d)?;
+                let error = d.string()?;
+                Ok((summary, table, error))
+            })?;
+            let summary = serde_json::from_str(&summary)?;
+            out.push(EngineOutcome { kind: *kind, summary, table, error: (!error.is_empty()).then_some(error) });
+            continue;
+        }
+        task.check_stop()?;
         let t = Instant::now();
         let (mut summary, table, error) = match kind {
-            EngineKind::Ed => run_ed::<D>(scene, state, grid, dir, progress, break_tc_rule)?,
-            EngineKind::Md => crate::md::run_md::<D>(scene, state, grid, dir, progress)?,
+            EngineKind::Ed => run_ed::<D>(scene, state, grid, dir, progress, break_tc_rule, &mut task)?,
+            EngineKind::Md => crate::md::run_md::<D>(scene, state, grid, dir, progress, &mut task)?,
             EngineKind::Lammps | EngineKind::Liggghts => {
                 let code = ReferenceCode::from_engine(*kind).expect("a reference engine");
                 match recorded(code) {
@@ -417,7 +531,13 @@ fn run_engines<const D: usize>(
         if let Some(e) = &error {
             summary["error"] = json!(e.to_string());
         }
-        out.push(EngineOutcome { kind: *kind, summary, table, error: error.map(|e| e.to_string()) });
+        let error = error.map(|e| e.to_string());
+        let mut record = Enc::new();
+        record.str(&summary.to_string());
+        save_table(&mut record, &table);
+        record.str(error.as_deref().unwrap_or(""));
+        task.complete(record)?;
+        out.push(EngineOutcome { kind: *kind, summary, table, error });
     }
     debug_assert!(out.iter().zip(&scene.engines).all(|(o, k)| o.kind == *k));
     Ok(out)
@@ -523,51 +643,151 @@ pub fn mean_table(tables: &[&Table]) -> anyhow::Result<Table> {
     Ok(out)
 }
 
-/// Drives any engine over the sampling grid and collects the base columns,
-/// plus engine-specific `extra` columns per row. Returns the table and the
-/// error that stopped the run, if any (the rows before it are kept).
-pub fn sample_series<const D: usize, E: Engine<D>>(
-    engine: &mut E,
+/// Engine-specific columns of a series: their names, one row's values, and
+/// whatever they carry from row to row (saved with a checkpoint).
+pub trait Columns<E> {
+    fn names(&self) -> Vec<&'static str>;
+    /// Called once on a fresh engine, before the first row.
+    fn start(&mut self, _engine: &E) {}
+    fn row(&mut self, engine: &mut E) -> Vec<String>;
+    fn save(&self, _e: &mut Enc) {}
+    fn load(&mut self, _d: &mut Dec) -> Result<(), CheckpointError> {
+        Ok(())
+    }
+}
+
+/// Where a series stands: the next sampling target, the rows so far, and
+/// what the next row is measured against.
+struct Progress {
+    next: usize,
+    table: Table,
+    k0: f64,
+    t_prev: f64,
+    c_prev: u64,
+}
+
+impl Progress {
+    fn save(&self, e: &mut Enc) {
+        e.usize(self.next);
+        save_table(e, &self.table);
+        e.f64(self.k0);
+        e.f64(self.t_prev);
+        e.u64(self.c_prev);
+    }
+    fn load(d: &mut Dec) -> Result<Self, CheckpointError> {
+        Ok(Self { next: d.usize()?, table: load_table(d)?, k0: d.f64()?, t_prev: d.f64()?, c_prev: d.u64()? })
+    }
+}
+
+/// What [`sample_series`] gives back: the engine and columns at the end,
+/// the series, the error that stopped the run if any (the rows before it
+/// are kept), and the wall time spent, over all resumptions.
+pub struct Sampled<E, C> {
+    pub engine: E,
+    pub columns: C,
+    pub table: Table,
+    pub error: Option<EngineError>,
+    pub wall_s: f64,
+}
+
+/// Drives an engine over the sampling grid and collects the base columns
+/// plus the engine's own. The engine is made by `make`, or read from the
+/// task's checkpoint when resuming; between chunks of `budget` events or
+/// steps the task may write a checkpoint, and on a stop the rows so far go
+/// to `csv` before the run stops.
+#[allow(clippy::too_many_arguments)]
+pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
+    make: impl FnOnce() -> anyhow::Result<E>,
+    mut columns: C,
     scene: &Scene,
     grid: &Grid,
-    extra_columns: &[&str],
-    mut extra: impl FnMut(&mut E) -> Vec<String>,
+    budget: u64,
     pb: &ProgressBar,
-) -> (Table, Option<EngineError>) {
-    let mut header: Vec<&str> = BASE_COLUMNS.to_vec();
-    header.extend_from_slice(&["kinetic_energy", "collisions", "momentum_per_particle"]);
-    header.extend_from_slice(extra_columns);
-    let mut table = Table::new(&header);
+    task: &mut Task,
+    csv: &Path,
+) -> anyhow::Result<Sampled<E, C>> {
+    let t0 = Instant::now();
+    let (mut engine, mut p, wall_before) = match task.in_progress()? {
+        Some(bytes) => task.decode_progress(&bytes, |d| {
+            let engine = E::load(d)?;
+            let p = Progress::load(d)?;
+            columns.load(d)?;
+            Ok((engine, p, d.f64()?))
+        })?,
+        None => {
+            let engine = make()?;
+            columns.start(&engine);
+            let mut header: Vec<&str> = BASE_COLUMNS.to_vec();
+            header.extend_from_slice(&["kinetic_energy", "collisions", "momentum_per_particle"]);
+            header.extend(columns.names());
+            let p = Progress {
+                next: 0,
+                table: Table::new(&header),
+                k0: engine.kinetic_energy(),
+                t_prev: engine.time(),
+                c_prev: engine.collisions(),
+            };
+            (engine, p, 0.0)
+        }
+    };
     let n = scene.particles as f64;
-    let k0 = engine.kinetic_energy();
-    let (mut t_prev, mut c_prev) = (engine.time(), engine.collisions());
     let targets: Vec<Target> = match grid {
         Grid::Times(ts) => ts.iter().map(|&t| Target::Time(t)).collect(),
         Grid::Collisions(cs) => cs.iter().map(|&c| Target::Collisions(c)).collect(),
     };
-    for (k, target) in targets.into_iter().enumerate() {
-        if let Err(e) = engine.advance(target) {
-            return (table, Some(e));
+    let snapshot = |engine: &E, p: &Progress, columns: &C| {
+        let mut e = Enc::new();
+        engine.save(&mut e);
+        p.save(&mut e);
+        columns.save(&mut e);
+        e.f64(wall_before + t0.elapsed().as_secs_f64());
+        e
+    };
+    let mut error = None;
+    'grid: while p.next < targets.len() {
+        let k = p.next;
+        loop {
+            match engine.advance_some(targets[k], budget) {
+                Ok(true) => break,
+                Ok(false) => {
+                    if let Err(stop) = task.poll(|| snapshot(&engine, &p, &columns)) {
+                        p.table.write(csv)?;
+                        return Err(stop);
+                    }
+                }
+                Err(e) => {
+                    error = Some(e);
+                    break 'grid;
+                }
+            }
         }
         let (t, c) = (engine.time(), engine.collisions());
-        let fc = (k > 0 && t > t_prev).then(|| 2.0 * (c - c_prev) as f64 / (n * (t - t_prev)));
+        let fc = (k > 0 && t > p.t_prev).then(|| 2.0 * (c - p.c_prev) as f64 / (n * (t - p.t_prev)));
         let ke = engine.kinetic_energy();
         let mut row = vec![
             num(t),
             opt_num(scene.scaled_time(t)),
-            num(ke / k0),
+            num(ke / p.k0),
             opt_num(fc),
             num(2.0 * c as f64 / n),
             num(ke),
             c.to_string(),
             num(engine.momentum().norm() / n),
         ];
-        row.extend(extra(engine));
-        table.push(row);
-        (t_prev, c_prev) = (t, c);
-        pb.set_position(k as u64 + 1);
+        row.extend(columns.row(&mut engine));
+        p.table.push(row);
+        (p.t_prev, p.c_prev) = (t, c);
+        p.next = k + 1;
+        pb.set_position(p.next as u64);
+        if p.next < targets.len() {
+            if let Err(stop) = task.poll(|| snapshot(&engine, &p, &columns)) {
+                p.table.write(csv)?;
+                return Err(stop);
+            }
+        }
     }
-    (table, None)
+    let wall_s = wall_before + t0.elapsed().as_secs_f64();
+    Ok(Sampled { engine, columns, table: p.table, error, wall_s })
 }
 
 /// Final values of a series for summary.json.
@@ -594,6 +814,82 @@ pub fn final_values(table: &Table) -> Value {
 /// An engine's summary, its series, and the error that stopped it, if any.
 pub type EngineRun = anyhow::Result<(Value, Table, Option<EngineError>)>;
 
+/// Events per chunk between checkpoint checks (about 20 ms).
+const ED_BUDGET: u64 = 1 << 16;
+
+/// The ED columns: the pressure when asked for, the fraction of collisions
+/// made elastic by the TC rule whenever TC is on, and the spatial
+/// observables (clusters, snapshots).
+struct EdColumns<'a> {
+    scene: &'a Scene,
+    pressure: bool,
+    tc: bool,
+    prev_t: f64,
+    prev_w: f64,
+    prev_k: f64,
+    prev_c: u64,
+    prev_tc: u64,
+    spatial: Option<crate::clusters::SpatialObserver>,
+}
+
+impl<const D: usize> Columns<EdEngine<D>> for EdColumns<'_> {
+    fn names(&self) -> Vec<&'static str> {
+        let mut v = Vec::new();
+        if self.pressure {
+            v.push("pressure");
+        }
+        if self.tc {
+            v.push("tc_elastic_fraction");
+        }
+        v
+    }
+
+    fn start(&mut self, ed: &EdEngine<D>) {
+        (self.prev_t, self.prev_w, self.prev_k) = (ed.time(), ed.virial(), ed.kinetic_energy());
+        (self.prev_c, self.prev_tc) = (ed.counters().collisions, ed.counters().tc_elastic);
+    }
+
+    fn row(&mut self, ed: &mut EdEngine<D>) -> Vec<String> {
+        if let Some(o) = self.spatial.as_mut() {
+            o.observe::<D, _>(ed, self.scene);
+        }
+        let (t, w, k, c) = (ed.time(), ed.virial(), ed.kinetic_energy(), ed.counters());
+        let mut row = Vec::new();
+        if self.pressure {
+            // P = ΔW / (D N T̄ Δt) with T̄ = (K_a + K_b)/(D N), the
+            // trapezoidal mean over the interval: P = ΔW / ((K_a + K_b) Δt).
+            let p = (t > self.prev_t).then(|| (w - self.prev_w) / ((self.prev_k + k) * (t - self.prev_t)));
+            row.push(opt_num(p));
+        }
+        if self.tc {
+            let dc = c.collisions - self.prev_c;
+            row.push(opt_num((dc > 0).then(|| (c.tc_elastic - self.prev_tc) as f64 / dc as f64)));
+        }
+        (self.prev_t, self.prev_w, self.prev_k, self.prev_c, self.prev_tc) = (t, w, k, c.collisions, c.tc_elastic);
+        row
+    }
+
+    fn save(&self, e: &mut Enc) {
+        for x in [self.prev_t, self.prev_w, self.prev_k] {
+            e.f64(x);
+        }
+        e.u64(self.prev_c);
+        e.u64(self.prev_tc);
+        if let Some(o) = &self.spatial {
+            o.save(e);
+        }
+    }
+
+    fn load(&mut self, d: &mut Dec) -> Result<(), CheckpointError> {
+        (self.prev_t, self.prev_w, self.prev_k) = (d.f64()?, d.f64()?, d.f64()?);
+        (self.prev_c, self.prev_tc) = (d.u64()?, d.u64()?);
+        if let Some(o) = self.spatial.as_mut() {
+            o.load(d)?;
+        }
+        Ok(())
+    }
+}
+
 fn run_ed<const D: usize>(
     scene: &Scene,
     state: &State<D>,
@@ -601,48 +897,28 @@ fn run_ed<const D: usize>(
     out: &Path,
     progress: bool,
     break_tc_rule: bool,
+    task: &mut Task,
 ) -> EngineRun {
     let contact_time = if break_tc_rule { 0.0 } else { scene.ed_contact_time() };
     let config = EdConfig { restitution: scene.restitution, contact_time };
-    let mut ed = EdEngine::new(state, config)?;
     let pb = progress_bar(progress, scene.output.samples as u64, "ed");
-    let t0 = Instant::now();
-    // Optional columns: the pressure when asked for, the fraction of
-    // collisions made elastic by the TC rule whenever TC is on.
-    let pressure = scene.observe.pressure;
-    let tc = config.contact_time > 0.0;
-    let mut extra_columns = Vec::new();
-    if pressure {
-        extra_columns.push("pressure");
-    }
-    if tc {
-        extra_columns.push("tc_elastic_fraction");
-    }
-    let (mut prev_t, mut prev_w, mut prev_k) = (ed.time(), ed.virial(), ed.kinetic_energy());
-    let (mut prev_c, mut prev_tc) = (ed.counters().collisions, ed.counters().tc_elastic);
-    let mut spatial = crate::clusters::SpatialObserver::new(scene, grid, out, EngineKind::Ed);
-    let extra = |ed: &mut EdEngine<D>| {
-        if let Some(o) = spatial.as_mut() {
-            o.observe::<D, _>(ed, scene);
-        }
-        let (t, w, k, c) = (ed.time(), ed.virial(), ed.kinetic_energy(), ed.counters());
-        let mut row = Vec::new();
-        if pressure {
-            // P = ΔW / (D N T̄ Δt) with T̄ = (K_a + K_b)/(D N), the
-            // trapezoidal mean over the interval: P = ΔW / ((K_a + K_b) Δt).
-            row.push(opt_num((t > prev_t).then(|| (w - prev_w) / ((prev_k + k) * (t - prev_t)))));
-        }
-        if tc {
-            let dc = c.collisions - prev_c;
-            row.push(opt_num((dc > 0).then(|| (c.tc_elastic - prev_tc) as f64 / dc as f64)));
-        }
-        (prev_t, prev_w, prev_k, prev_c, prev_tc) = (t, w, k, c.collisions, c.tc_elastic);
-        row
+    let columns = EdColumns {
+        scene,
+        pressure: scene.observe.pressure,
+        tc: config.contact_time > 0.0,
+        prev_t: 0.0,
+        prev_w: 0.0,
+        prev_k: 0.0,
+        prev_c: 0,
+        prev_tc: 0,
+        spatial: crate::clusters::SpatialObserver::new(scene, grid, out, EngineKind::Ed),
     };
-    let (table, error) = sample_series::<D, _>(&mut ed, scene, grid, &extra_columns, extra, &pb);
-    let wall = t0.elapsed().as_secs_f64();
+    let csv = out.join("ed.csv");
+    let make = || Ok(EdEngine::new(state, config)?);
+    let Sampled { engine: ed, columns, table, error, wall_s } =
+        sample_series::<D, _, _>(make, columns, scene, grid, ED_BUDGET, &pb, task, &csv)?;
     pb.finish_and_clear();
-    table.write(&out.join("ed.csv"))?;
+    table.write(&csv)?;
     let c = ed.counters();
     let mut summary = json!({
         "final": final_values(&table),
@@ -652,10 +928,10 @@ fn run_ed<const D: usize>(
         "tc_elastic_collisions": c.tc_elastic,
         "cell_crossings": c.crossings,
         "stale_events": c.stale,
-        "collisions_per_s": c.collisions as f64 / wall,
+        "collisions_per_s": c.collisions as f64 / wall_s,
         "final_momentum_per_particle": ed.momentum().norm() / scene.particles as f64,
     });
-    if let Some(o) = spatial {
+    if let Some(o) = columns.spatial {
         summary["spatial"] = o.finish()?;
     }
     Ok((summary, table, error))

@@ -382,6 +382,16 @@ pub struct Output {
     /// box side (the square `[x0, x0 + side] × [y0, y0 + side]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub snapshot_zoom: Option<Vec<f64>>,
+    /// Wall-clock minutes between checkpoints of a run in progress (also
+    /// written on SIGINT/SIGTERM; `hardsoft run --resume DIR` continues).
+    #[serde(default = "default_checkpoint_minutes", skip_serializing_if = "is_default_checkpoint_minutes")]
+    pub checkpoint_minutes: f64,
+}
+fn default_checkpoint_minutes() -> f64 {
+    10.0
+}
+fn is_default_checkpoint_minutes(m: &f64) -> bool {
+    *m == default_checkpoint_minutes()
 }
 fn default_samples() -> usize {
     200
@@ -391,7 +401,13 @@ fn default_spacing() -> Spacing {
 }
 impl Default for Output {
     fn default() -> Self {
-        Self { samples: default_samples(), spacing: default_spacing(), snapshots: Vec::new(), snapshot_zoom: None }
+        Self {
+            samples: default_samples(),
+            spacing: default_spacing(),
+            snapshots: Vec::new(),
+            snapshot_zoom: None,
+            checkpoint_minutes: default_checkpoint_minutes(),
+        }
     }
 }
 
@@ -548,6 +564,10 @@ impl Scene {
                 self.output.samples,
                 "must lie in [2, 1000000] (start and stop are always sampled)",
             ));
+        }
+        let m = self.output.checkpoint_minutes;
+        if !(m.is_finite() && m > 0.0) {
+            return Err(invalid("output.checkpoint_minutes", m, "must be a positive number of minutes"));
         }
         Ok(())
     }

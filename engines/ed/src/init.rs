@@ -31,10 +31,11 @@ pub struct Preparation {
 }
 
 /// Builds the initial state of `scene`. `progress(done, total)` is called now
-/// and then during the thermalization (binary collisions).
+/// and then during the thermalization (binary collisions); when it returns
+/// false the thermalization stops with [`EngineError::Stopped`].
 pub fn initial_state<const D: usize>(
     scene: &Scene,
-    progress: &mut dyn FnMut(u64, u64),
+    progress: &mut dyn FnMut(u64, u64) -> bool,
 ) -> Result<(State<D>, Preparation), EngineError> {
     assert_eq!(scene.dim, D, "dispatch on scene.dim first");
     let n = scene.particles;
@@ -69,7 +70,9 @@ pub fn initial_state<const D: usize>(
     let chunks = 100u64;
     for k in 1..=chunks {
         ed.advance(Target::Collisions(total * k / chunks))?;
-        progress(ed.collisions(), total);
+        if !progress(ed.collisions(), total) {
+            return Err(EngineError::Stopped);
+        }
     }
     let mut out = ed.state();
     restore_temperature(&mut out, scene.temperature);

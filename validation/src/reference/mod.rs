@@ -733,7 +733,7 @@ pub fn run<const D: usize>(
         .stdout(screen.try_clone()?)
         .stderr(screen);
     let started = Instant::now();
-    let status = cmd.status().map_err(|e| {
+    let mut child = cmd.spawn().map_err(|e| {
         if e.kind() == std::io::ErrorKind::NotFound {
             anyhow::Error::new(ReferenceError::MissingBinary {
                 code: code.display_name(),
@@ -746,6 +746,19 @@ pub fn run<const D: usize>(
             anyhow::Error::new(e).context(format!("cannot start `{}`", shell_line(&argv)))
         }
     })?;
+    // Waited for in short sleeps, so that a stop (SIGINT/SIGTERM) ends the
+    // code too; a resumed run reruns it from the start.
+    let status = loop {
+        if let Some(status) = child.try_wait()? {
+            break status;
+        }
+        if crate::checkpoint::stop_requested() {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(crate::checkpoint::Interrupted { dir: dir.to_path_buf() }.into());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
     let wall_s = started.elapsed().as_secs_f64();
     let log_text = std::fs::read_to_string(&log).unwrap_or_default();
     let parsed = log::parse_log(&log_text);

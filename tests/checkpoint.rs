@@ -1,0 +1,342 @@
+//! Checkpoint and resume (issue 10): a run stopped anywhere — in the
+//! thermalization, inside an engine run, between tasks, by a signal, or by
+//! a crash right after a checkpoint was written — and resumed gives data
+//! files byte-identical to an uninterrupted run's (timing fields in
+//! summary.json and provenance.json excepted). Damaged checkpoint files are
+//! refused.
+//!
+//! The stops come from test hooks of the program: `HARDSOFT_STOP_AFTER_POLLS`
+//! acts as a SIGINT at the k-th check, `HARDSOFT_ABORT_AFTER_CHECKPOINTS`
+//! aborts the process after the k-th checkpoint file.
+
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// ED and MD from shared states, two replicas, a two-case sweep.
+const BOTH: &str = r#"
+dim = 3
+particles = 400
+volume_fraction = 0.25
+restitution = 0.9
+seed = 11
+engines = ["ed", "md"]
+replicas = 2
+[init]
+thermalize_collisions = 20
+[stop]
+tau = 2.0
+[ed]
+tau_c0 = 0.05
+[md]
+tau_c0 = [0.05, 0.1]
+steps_per_contact = 20
+[output]
+samples = 40
+"#;
+
+/// 2D clusters and snapshots (xyz and PNG).
+const CLUSTERS: &str = r#"
+dim = 2
+particles = 2500
+volume_fraction = 0.25
+restitution = 0.8
+seed = 3
+engines = ["ed"]
+[init]
+thermalize_collisions = 20
+[stop]
+tau = 20.0
+[ed]
+tau_c0 = 0.01
+[observe]
+clusters = true
+[output]
+samples = 60
+snapshots = [1, 10, 20]
+snapshot_zoom = [0.5, 0.0, 0.5]
+"#;
+
+fn hardsoft(dir: &Path, args: &[&str], env: &[(&str, String)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hardsoft"));
+    c.current_dir(dir).args(args);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().expect("program starts")
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+/// A folder with the scene file, in which runs go to `run/`.
+fn workspace(scene: &str) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.toml"), scene).unwrap();
+    dir
+}
+
+fn start(dir: &Path, env: &[(&str, String)]) -> Output {
+    hardsoft(dir, &["run", "scene.toml", "--out", "run", "--quiet"], env)
+}
+
+fn resume(dir: &Path, env: &[(&str, String)]) -> Output {
+    hardsoft(dir, &["run", "--resume", "run", "--quiet"], env)
+}
+
+fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.insert(p.strip_prefix(root).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(root, root, &mut out);
+    out
+}
+
+/// Timing fields (and the record of the resumption) removed.
+fn untimed(v: &mut Value) {
+    match v {
+        Value::Object(m) => {
+            m.retain(|k, _| !(k.contains("wall") || k.ends_with("_per_s") || k == "resumed_with"));
+            m.values_mut().for_each(untimed);
+        }
+        Value::Array(a) => a.iter_mut().for_each(untimed),
+        _ => {}
+    }
+}
+
+fn assert_same_run(full: &Path, other: &Path, what: &str) {
+    let (a, b) = (files(full), files(other));
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>(), "{what}: the files differ");
+    let mut compared = 0;
+    for (name, bytes) in &a {
+        let ext = name.extension().and_then(|e| e.to_str());
+        if ext == Some("json") {
+            let mut x: Value = serde_json::from_slice(bytes).unwrap();
+            let mut y: Value = serde_json::from_slice(&b[name]).unwrap();
+            untimed(&mut x);
+            untimed(&mut y);
+            assert_eq!(x, y, "{what}: {} differs beyond timing fields", name.display());
+        } else {
+            assert!(bytes == &b[name], "{what}: {} is not byte-identical", name.display());
+            compared += 1;
+        }
+    }
+    assert!(compared >= 4, "{what}: only {compared} data files compared");
+}
+
+/// The uninterrupted run of `scene`.
+fn reference(scene: &str) -> tempfile::TempDir {
+    let dir = workspace(scene);
+    let o = start(dir.path(), &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(!dir.path().join("run/checkpoint").exists(), "a finished run leaves no checkpoint");
+    dir
+}
+
+/// Stops at the k-th check for k = 1, 3, 5, 7, 10, … (about 1.15× apart)
+/// until a run finishes unstopped; each stopped run is resumed and
+/// compared. At least `in_engine` of the stops must fall inside an engine
+/// run (its snapshot was written), the rest in thermalizations or between
+/// tasks.
+fn stop_anywhere(scene: &str, in_engine: usize) {
+    let full = reference(scene);
+    let mut k = 1u64;
+    let (mut stopped, mut inside) = (0, 0);
+    loop {
+        let dir = workspace(scene);
+        let o = start(dir.path(), &[("HARDSOFT_STOP_AFTER_POLLS", k.to_string())]);
+        if o.status.success() {
+            break;
+        }
+        assert_eq!(o.status.code(), Some(130), "k = {k}: {}", text(&o));
+        assert!(text(&o).contains("hardsoft run --resume run"), "the message says how to go on: {}", text(&o));
+        if engine_snapshot(dir.path()).is_some() {
+            inside += 1;
+        }
+        let r = resume(dir.path(), &[]);
+        assert!(r.status.success(), "k = {k}: {}", text(&r));
+        assert_same_run(&full.path().join("run"), &dir.path().join("run"), &format!("stopped at check {k}"));
+        stopped += 1;
+        k = (k as f64 * 1.15).ceil() as u64 + 1;
+    }
+    assert!(stopped >= 10 && inside >= in_engine, "{stopped} stops, {inside} inside an engine run");
+}
+
+#[test]
+fn ed_and_md_stopped_anywhere_resume_to_the_same_files() {
+    stop_anywhere(BOTH, 5);
+}
+
+#[test]
+fn clusters_and_snapshots_stopped_anywhere_resume_to_the_same_files() {
+    stop_anywhere(CLUSTERS, 3);
+}
+
+#[test]
+fn a_run_stopped_again_and_again_still_resumes_to_the_same_files() {
+    let full = reference(BOTH);
+    let dir = workspace(BOTH);
+    // The first process stops after its two thermalizations (100 checks
+    // each), every later one after 40 checks, so each makes some progress.
+    let mut o = start(dir.path(), &[("HARDSOFT_STOP_AFTER_POLLS", "250".to_string())]);
+    let mut rounds = 0;
+    while !o.status.success() {
+        assert_eq!(o.status.code(), Some(130), "{}", text(&o));
+        rounds += 1;
+        assert!(rounds < 200, "no progress");
+        o = resume(dir.path(), &[("HARDSOFT_STOP_AFTER_POLLS", "40".to_string())]);
+    }
+    assert!(rounds >= 3, "only {rounds} interruptions");
+    assert_same_run(&full.path().join("run"), &dir.path().join("run"), "stopped every 300 checks");
+}
+
+#[test]
+fn a_crash_right_after_any_periodic_checkpoint_resumes_to_the_same_files() {
+    // A checkpoint at every check (0.6 ms interval), then a crash after the
+    // k-th file, as `kill -9` or a power cut would leave it.
+    let scene = BOTH.replace("samples = 40", "samples = 40\ncheckpoint_minutes = 1e-5");
+    let full = reference(&scene);
+    let mut k = 1u64;
+    let mut crashed = 0;
+    loop {
+        let dir = workspace(&scene);
+        let o = start(dir.path(), &[("HARDSOFT_ABORT_AFTER_CHECKPOINTS", k.to_string())]);
+        if o.status.success() {
+            break;
+        }
+        assert!(o.status.code().is_none(), "k = {k}: the process should have aborted: {}", text(&o));
+        let r = resume(dir.path(), &[]);
+        assert!(r.status.success(), "k = {k}: {}", text(&r));
+        assert_same_run(&full.path().join("run"), &dir.path().join("run"), &format!("crash after checkpoint {k}"));
+        crashed += 1;
+        k = k * 3 + 1;
+    }
+    assert!(crashed >= 5, "only {crashed} crash points exercised");
+}
+
+#[test]
+fn sigterm_writes_a_checkpoint_and_the_run_resumes_to_the_same_files() {
+    // Long enough to be caught inside the ED run.
+    let scene = CLUSTERS.replace("tau = 20.0", "tau = 200.0").replace("particles = 2500", "particles = 4900");
+    let full = reference(&scene);
+    let dir = workspace(&scene);
+    let child = Command::new(env!("CARGO_BIN_EXE_hardsoft"))
+        .current_dir(dir.path())
+        .args(["run", "scene.toml", "--out", "run", "--quiet"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Once the initial state is done, the engine is running.
+    let done = dir.path().join("run/checkpoint/state-0.done");
+    let t0 = std::time::Instant::now();
+    while !done.exists() {
+        assert!(t0.elapsed().as_secs() < 120, "the run did not get past its initial state");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let killed = Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", text(&o));
+    assert!(dir.path().join("run/checkpoint/0-0-ed.ckpt").is_file(), "the engine's snapshot is written");
+    // The rows so far are flushed to the series.
+    let rows = std::fs::read_to_string(dir.path().join("run/ed.csv")).unwrap().lines().count();
+    assert!(rows >= 2, "{rows} lines in the flushed ed.csv");
+    let r = resume(dir.path(), &[]);
+    assert!(r.status.success(), "{}", text(&r));
+    assert_same_run(&full.path().join("run"), &dir.path().join("run"), "SIGTERM");
+}
+
+/// A run stopped inside its ED engine (the snapshot file exists).
+fn stopped_in_engine(scene: &str) -> tempfile::TempDir {
+    for k in (100u64..400).step_by(7) {
+        let dir = workspace(scene);
+        let o = start(dir.path(), &[("HARDSOFT_STOP_AFTER_POLLS", k.to_string())]);
+        assert_eq!(o.status.code(), Some(130), "the run ended before a stop inside the engine: {}", text(&o));
+        if engine_snapshot(dir.path()).is_some() {
+            return dir;
+        }
+    }
+    panic!("no stop fell inside the engine run");
+}
+
+/// The snapshot of an engine run in progress, if one was written.
+fn engine_snapshot(dir: &Path) -> Option<PathBuf> {
+    std::fs::read_dir(dir.join("run/checkpoint"))
+        .ok()?
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "ckpt") && !p.ends_with("run.ckpt"))
+}
+
+#[test]
+fn a_damaged_checkpoint_is_refused_and_left_in_place() {
+    for damage in ["truncate", "flip"] {
+        let dir = stopped_in_engine(CLUSTERS);
+        let snap = engine_snapshot(dir.path()).unwrap();
+        let mut bytes = std::fs::read(&snap).unwrap();
+        match damage {
+            "truncate" => bytes.truncate(bytes.len() - 100),
+            _ => {
+                let mid = bytes.len() / 2;
+                bytes[mid] ^= 0x10;
+            }
+        }
+        std::fs::write(&snap, &bytes).unwrap();
+        let r = resume(dir.path(), &[]);
+        assert!(!r.status.success(), "{damage}: a damaged checkpoint was accepted");
+        let msg = text(&r);
+        assert!(msg.contains("is refused") && msg.contains(snap.file_name().unwrap().to_str().unwrap()), "{msg}");
+        assert!(msg.contains(if damage == "truncate" { "truncated" } else { "checksum" }), "{msg}");
+        assert!(snap.is_file(), "the damaged file is kept for inspection");
+        assert!(!dir.path().join("run/summary.json").exists());
+    }
+}
+
+#[test]
+fn a_changed_initial_state_file_is_refused_on_resume() {
+    let dir = stopped_in_engine(CLUSTERS);
+    let state = dir.path().join("run/initial_state.txt");
+    let mut text_state = std::fs::read_to_string(&state).unwrap();
+    text_state.push('\n');
+    std::fs::write(&state, text_state).unwrap();
+    let r = resume(dir.path(), &[]);
+    assert!(!r.status.success());
+    assert!(text(&r).contains("SHA-256") && text(&r).contains("initial_state.txt"), "{}", text(&r));
+}
+
+#[test]
+fn resume_and_restart_say_what_the_folder_holds() {
+    let dir = stopped_in_engine(CLUSTERS);
+    // Starting over into the interrupted run's folder needs --force.
+    let o = start(dir.path(), &[]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("interrupted run") && text(&o).contains("--resume"), "{}", text(&o));
+    let r = resume(dir.path(), &[]);
+    assert!(r.status.success(), "{}", text(&r));
+    // Finished: nothing to resume.
+    let again = resume(dir.path(), &[]);
+    assert!(!again.status.success());
+    assert!(text(&again).contains("finished run"), "{}", text(&again));
+    // No checkpoint at all.
+    let empty = tempfile::tempdir().unwrap();
+    std::fs::create_dir(empty.path().join("run")).unwrap();
+    let none = resume(empty.path(), &[]);
+    assert!(!none.status.success());
+    assert!(text(&none).contains("holds no checkpoint"), "{}", text(&none));
+    // --force starts over, and the provenance keeps the first command.
+    let dir = stopped_in_engine(CLUSTERS);
+    let o = hardsoft(dir.path(), &["run", "scene.toml", "--out", "run", "--quiet", "--force"], &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let p: Value = serde_json::from_slice(&std::fs::read(dir.path().join("run/provenance.json")).unwrap()).unwrap();
+    assert!(p.get("resumed_with").is_none());
+}
