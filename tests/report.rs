@@ -186,3 +186,59 @@ fn report_of_an_unknown_scene_or_an_empty_folder_says_what_is_wrong() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("empty") && err.contains("no run"), "{err}");
 }
+
+/// 2D, strongly dissipative: leaves the HCS early and forms clusters.
+const CLUSTERS: &str = r#"
+dim = 2
+particles = 2500
+volume_fraction = 0.25
+restitution = 0.8
+seed = 2
+engines = ["ed"]
+[init]
+thermalize_collisions = 20
+[stop]
+tau = 50.0
+[ed]
+tau_c0 = 0.01
+[observe]
+clusters = true
+[output]
+samples = 60
+snapshots = [1, 50]
+snapshot_zoom = [0.5, 0.0, 0.5]
+"#;
+
+#[test]
+fn cluster_growth_report_has_figs_1_3_4_5_and_the_regime_table() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("clusters.toml"), CLUSTERS).unwrap();
+    let run = hardsoft(dir.path(), &["run", "clusters.toml", "--out", "run", "--quiet"]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let out = hardsoft(dir.path(), &["report", "run", "--quiet"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rep = dir.path().join("run");
+    let html = std::fs::read_to_string(rep.join("report.html")).unwrap();
+    for s in [
+        "Cluster growth: energy and collision frequency (Fig. 1)",
+        "Cluster growth: cluster moments (Fig. 4)",
+        "Cluster growth: the three regimes measured",
+        "Cluster growth: snapshots (Figs. 3, 5)",
+        "cluster-growth exponent",
+        "m_x plateau",
+    ] {
+        assert!(html.contains(s), "`{s}` missing from report.html");
+    }
+    // The regime table has the run's row: r, and the τ at which it left the HCS.
+    assert!(html.contains("<tr><td>0.8</td><td>"), "no regime row for r = 0.8");
+    let images = attribute_values(&html, "src");
+    let snapshots: Vec<&String> = images.iter().filter(|s| s.contains("tau_")).collect();
+    assert_eq!(snapshots.len(), 4, "two snapshots, each whole and zoomed: {images:?}");
+    for src in &images {
+        let (w, h, distinct) = decode_png(&rep.join(src));
+        assert!(w >= 300 && h >= 300 && distinct >= 3, "{src}: {w}×{h}, {distinct} colours");
+        if src.contains("growth-") {
+            assert!(rep.join(src.replace(".png", ".svg")).is_file(), "{src} has no SVG twin");
+        }
+    }
+}

@@ -12,6 +12,7 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("tc-3d", include_str!("../../reference/scenes/tc-3d.toml")),
     ("ed-md-3d", include_str!("../../reference/scenes/ed-md-3d.toml")),
     ("calibrate-fig2", include_str!("../../reference/scenes/calibrate-fig2.toml")),
+    ("calibrate-nu-r", include_str!("../../reference/scenes/calibrate-nu-r.toml")),
     // Figs. 1, 3, 4, 5: one scene per restitution (clusters and snapshots on).
     ("fig1-r0.99", include_str!("../../reference/scenes/fig1-r0.99.toml")),
     ("fig1-r0.95", include_str!("../../reference/scenes/fig1-r0.95.toml")),

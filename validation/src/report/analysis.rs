@@ -13,16 +13,22 @@ pub struct Deviation {
     pub at_tau: f64,
     /// Standard error of `E/E_J` there (NaN for one replica).
     pub se: f64,
+    /// The standard error of `E/E_J` pooled over the rows (RMS): with few
+    /// replicas the estimate at one row has few degrees of freedom (one for
+    /// two replicas, often far too small by chance), the pooled one has many.
+    pub se_pooled: f64,
     /// RMS of `E/E_J − 1` over the rows.
     pub rms: f64,
 }
 
 pub fn deviation(s: &EngineData, j: &JSolution) -> Deviation {
     let (mut worst, mut at, mut se, mut sum2, mut n) = (0.0f64, f64::NAN, f64::NAN, 0.0, 0usize);
+    let mut se2 = 0.0;
     for k in s.rows().filter(|&k| s.tau[k] <= j.tau_max()) {
         let ej = j.energy(s.tau[k]);
         let d = s.e[k] / ej - 1.0;
         sum2 += d * d;
+        se2 += s.se.as_ref().map(|v| (v[k] / ej).powi(2)).unwrap_or(f64::NAN);
         n += 1;
         if d.abs() > worst.abs() {
             worst = d;
@@ -30,7 +36,8 @@ pub fn deviation(s: &EngineData, j: &JSolution) -> Deviation {
             se = s.se.as_ref().map(|v| v[k] / ej).unwrap_or(f64::NAN);
         }
     }
-    Deviation { value: worst, at_tau: at, se, rms: (sum2 / n.max(1) as f64).sqrt() }
+    let n = n.max(1) as f64;
+    Deviation { value: worst, at_tau: at, se, se_pooled: (se2 / n).sqrt(), rms: (sum2 / n).sqrt() }
 }
 
 /// `(τ, E/E_τ, standard error of E/E_τ)` at the row where `E/E_τ` is largest.

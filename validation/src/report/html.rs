@@ -15,6 +15,12 @@ pub enum Block {
         header: Vec<String>,
         rows: Vec<Vec<String>>,
     },
+    /// A raster image without an SVG twin (a particle snapshot):
+    /// `plots/<file>`, with a caption.
+    Image {
+        file: String,
+        caption: String,
+    },
     /// Preformatted text (provenance, scene).
     Pre(String),
     /// A highlighted note (quick mode, missing data).
@@ -42,6 +48,9 @@ impl Section {
     }
     pub fn table(&mut self, header: &[&str], rows: Vec<Vec<String>>) {
         self.blocks.push(Block::Table { header: header.iter().map(|s| s.to_string()).collect(), rows });
+    }
+    pub fn image(&mut self, file: impl Into<String>, caption: impl Into<String>) {
+        self.blocks.push(Block::Image { file: file.into(), caption: caption.into() });
     }
     pub fn pre(&mut self, s: impl Into<String>) {
         self.blocks.push(Block::Pre(s.into()));
@@ -115,6 +124,12 @@ impl Doc {
                         }
                         h.push_str("</table>\n");
                     }
+                    Block::Image { file, caption } => h.push_str(&format!(
+                        "<figure><a href=\"plots/{f}\"><img src=\"plots/{f}\" alt=\"{c}\"></a>\
+                         <figcaption>{c}</figcaption></figure>\n",
+                        f = escape(file),
+                        c = escape(caption)
+                    )),
                     Block::Pre(p) => h.push_str(&format!("<pre>{}</pre>\n", escape(p))),
                 }
             }
@@ -149,6 +164,9 @@ impl Doc {
                             m.push_str(&format!("| {} |\n", r.iter().map(|c| cell(c)).collect::<Vec<_>>().join(" | ")));
                         }
                         m.push('\n');
+                    }
+                    Block::Image { file, caption } => {
+                        m.push_str(&format!("![{caption}](plots/{file})\n\n*{caption}*\n\n"))
                     }
                     Block::Pre(p) => m.push_str(&format!("```\n{p}\n```\n\n")),
                 }

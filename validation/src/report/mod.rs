@@ -7,7 +7,9 @@
 //! against precision, and the provenance.
 
 pub mod analysis;
+pub mod calibration;
 pub mod data;
+pub mod growth;
 pub mod html;
 pub mod plot;
 pub mod workprecision;
@@ -24,13 +26,21 @@ use hardsoft_core::Scene;
 use html::{Doc, Section};
 use plot::{Figure, Panel, Series, Shape, GREY, PALETTE};
 use plotters::style::RGBColor;
+use rayon::prelude::*;
 use serde_json::json;
 use statrs::distribution::{ContinuousCDF, StudentsT};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Reports made of several scenes.
-pub const COMPOSITES: &[(&str, &[&str])] = &[("fig2", &["fig2-left", "fig2-right"])];
+pub const COMPOSITES: &[(&str, &[&str])] = &[
+    ("fig2", &["fig2-left", "fig2-right"]),
+    // Figs. 1, 3, 4, 5: the 2D cluster-growth runs, one per restitution.
+    ("fig1", &["fig1-r0.99", "fig1-r0.95", "fig1-r0.9", "fig1-r0.8"]),
+];
+
+/// Other names of a composite: Fig. 4 comes from the runs of Fig. 1.
+pub const ALIASES: &[(&str, &str)] = &[("fig4", "fig1")];
 
 #[derive(Clone, Debug, Default)]
 pub struct ReportOptions {
@@ -72,8 +82,12 @@ fn is_run_dir(p: &Path) -> bool {
 /// finished run folder.
 pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> {
     let started = Instant::now();
+    let spec = ALIASES.iter().find(|(a, _)| *a == spec).map(|(_, n)| *n).unwrap_or(spec);
     let path = Path::new(spec);
-    let (name, inputs): (String, Vec<Input>) = if is_run_dir(path) {
+    let calibration_dir = calibration::is_calibration_dir(path);
+    let (name, inputs): (String, Vec<Input>) = if calibration_dir {
+        (path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "calibration".into()), Vec::new())
+    } else if is_run_dir(path) {
         let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
         (name, vec![Input::RunDir(path.to_path_buf())])
     } else if path.is_dir() {
@@ -96,6 +110,7 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
     let out = match (&opts.out, inputs.first()) {
         (Some(o), _) => o.clone(),
         (None, Some(Input::RunDir(p))) => p.clone(),
+        (None, None) if calibration_dir => path.to_path_buf(),
         _ => PathBuf::from("reports").join(if opts.quick { format!("{name}-quick") } else { name.clone() }),
     };
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -112,7 +127,18 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
     let mut findings: Vec<String> = Vec::new();
     let mut body: Vec<Section> = Vec::new();
     let mut provenance: Vec<Section> = Vec::new();
+    let mut loaded: Vec<RunData> = Vec::new();
     let composite = inputs.len() > 1;
+    if composite {
+        // Side by side: a single-replica ED run uses one core.
+        inputs.par_iter().try_for_each(|input| match input {
+            Input::Scene(n, s) => {
+                let scene = if opts.quick { quick_scene(s).0 } else { (**s).clone() };
+                ensure_run(n, &scene, &out.join("runs").join(n), &ReportOptions { progress: false, ..opts.clone() })
+            }
+            Input::RunDir(_) => Ok(()),
+        })?;
+    }
     for input in &inputs {
         let (run_name, dir, note) = match input {
             Input::RunDir(p) => (name.clone(), p.clone(), None),
@@ -142,6 +168,13 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
         }
         body.extend(sections);
         provenance.push(provenance_section(&run, &prefix));
+        loaded.push(run);
+    }
+    // Cluster growth across the runs (Figs. 1, 3, 4, 5), first.
+    let growth = growth::sections(&loaded.iter().collect::<Vec<_>>(), &plots, &mut findings)?;
+    body.splice(0..0, growth);
+    if calibration_dir {
+        body.extend(calibration::sections(path, &plots, &mut findings)?);
     }
     let mut top = Section::new("Findings");
     if findings.is_empty() {
@@ -826,7 +859,9 @@ pub fn scene_checks(run: &RunData) -> anyhow::Result<Vec<GateResult>> {
         // ED against J at the measured theory error.
         if let (Some(e), 3, Some(err)) = (c.engine("ed"), run.scene.dim, tc_theory_error(c.ed_tau_c0)) {
             let d = deviation(e, &*theory.j(c.ed_tau_c0, Psi::ThirdOrder)?);
-            let se = if d.se.is_finite() { d.se } else { 0.0 };
+            // Pooled over τ: the standard error at the worst row alone rests
+            // on m − 1 degrees of freedom (one for two replicas).
+            let se = if d.se_pooled.is_finite() { d.se_pooled } else { 0.0 };
             let tol = err + 3.0 * se;
             out.push(GateResult {
                 id: format!("ed-j-{}", fmt_tc(c.ed_tau_c0)),
@@ -835,7 +870,8 @@ pub fn scene_checks(run: &RunData) -> anyhow::Result<Vec<GateResult>> {
                 tolerance: tol,
                 reason: format!(
                     "measured error of the third-order expansion at this τ_c(0), {err} (3D, N = 2000, 4 replicas, the \
-                     ed-tc-j gates), + 3 standard errors at the worst τ ({:.1e}); signed {:+.4} at τ = {:.2}",
+                     ed-tc-j gates), + 3 standard errors of the replica mean pooled over τ ({:.1e}); signed {:+.4} \
+                     at τ = {:.2}",
                     3.0 * se,
                     d.value,
                     d.at_tau

@@ -1,0 +1,279 @@
+//! The report of a `hardsoft calibrate` folder (issue 8): the factor α
+//! between the TC contact time and the soft-sphere contact duration with
+//! its 95 % interval, against τ_c(0), ν and r; the seed's "about 30 %
+//! smaller" tested; and why, from the MD multi-contact fraction and the ED
+//! fraction of collisions the TC rule makes elastic.
+
+use super::html::Section;
+use super::plot::{render, Figure, Panel, Series, Shape, GREY, PALETTE};
+use anyhow::Context;
+use serde_json::Value;
+use std::path::Path;
+
+/// The seed's factor: an ED `t_c` "about 30 % smaller" than the MD one.
+pub const SEED_ALPHA: f64 = 0.7;
+
+pub fn is_calibration_dir(p: &Path) -> bool {
+    p.is_dir() && p.join("calibration.json").is_file()
+}
+
+#[derive(Clone, Debug)]
+struct Point {
+    tau_c0: f64,
+    nu: f64,
+    r: f64,
+    alpha: f64,
+    lo: f64,
+    hi: f64,
+    replicas: u64,
+    edge: bool,
+    multi: f64,
+    tc1: f64,
+    tca: f64,
+    md_excess: f64,
+    ed_excess1: f64,
+    window: (f64, f64),
+}
+
+fn points(v: &Value) -> anyhow::Result<Vec<Point>> {
+    let f = |p: &Value, k: &str| p[k].as_f64().with_context(|| format!("calibration.json: a point lacks {k}"));
+    v["points"]
+        .as_array()
+        .context("calibration.json has no points")?
+        .iter()
+        .map(|p| {
+            Ok(Point {
+                tau_c0: f(p, "tau_c0")?,
+                nu: f(p, "volume_fraction")?,
+                r: f(p, "restitution")?,
+                alpha: f(p, "alpha")?,
+                lo: f(p, "alpha_lo")?,
+                hi: f(p, "alpha_hi")?,
+                replicas: p["replicas"].as_u64().or(v["replicas"].as_u64()).unwrap_or(0),
+                edge: p["at_grid_edge"].as_bool().unwrap_or(false),
+                multi: f(p, "md_multi_contact_fraction")?,
+                tc1: f(p, "ed_tc_elastic_fraction_alpha1")?,
+                tca: f(p, "ed_tc_elastic_fraction_alpha")?,
+                md_excess: f(p, "md_max_excess")?,
+                ed_excess1: f(p, "ed_max_excess_alpha1")?,
+                window: (
+                    p["tau_window"][0].as_f64().unwrap_or(f64::NAN),
+                    p["tau_window"][1].as_f64().unwrap_or(f64::NAN),
+                ),
+            })
+        })
+        .collect()
+}
+
+/// Error bars as unlabelled two-point lines.
+fn bars(color: plotters::style::RGBColor, pts: &[(f64, f64, f64)]) -> Vec<Series> {
+    pts.iter().map(|&(x, lo, hi)| Series::line("", color, vec![(x, lo), (x, hi)]).unlabelled()).collect()
+}
+
+pub fn sections(dir: &Path, plots: &Path, findings: &mut Vec<String>) -> anyhow::Result<Vec<Section>> {
+    let json: Value = serde_json::from_slice(&std::fs::read(dir.join("calibration.json"))?)
+        .with_context(|| format!("{}/calibration.json", dir.display()))?;
+    let pts = points(&json)?;
+    anyhow::ensure!(!pts.is_empty(), "calibration.json holds no points");
+    let mut out = Vec::new();
+    let mut s = Section::new("Calibration: the TC contact time against soft spheres");
+    s.para(format!(
+        "For each MD contact duration t_c (τ_c(0) = t_c/t_E(0)), the factor α for which ED with the TC contact \
+         time α t_c cools like the MD from the same initial states. Objective: {}. Interval: {}.",
+        json["objective"].as_str().unwrap_or("?"),
+        json["interval"].as_str().unwrap_or("?")
+    ));
+
+    // α against τ_c(0), one series per (ν, r).
+    let mut groups: Vec<(f64, f64)> = Vec::new();
+    for p in &pts {
+        if !groups.contains(&(p.nu, p.r)) {
+            groups.push((p.nu, p.r));
+        }
+    }
+    let x_lo = pts.iter().map(|p| p.tau_c0).fold(f64::INFINITY, f64::min) / 1.5;
+    let x_hi = pts.iter().map(|p| p.tau_c0).fold(0.0, f64::max) * 1.5;
+    let mut a = Panel::new("τ_c(0) of the MD (t_c / t_E(0))", "α (ED t_c / MD t_c)", true, false);
+    for (k, (nu, r)) in groups.iter().enumerate() {
+        let c = PALETTE[k % PALETTE.len()];
+        let g: Vec<&Point> = pts.iter().filter(|p| p.nu == *nu && p.r == *r).collect();
+        a.series.push(Series::line_markers(
+            format!("ν = {nu}, r = {r}"),
+            c,
+            g.iter().map(|p| (p.tau_c0, p.alpha)).collect(),
+            Shape::Circle,
+            true,
+        ));
+        a.series.extend(bars(c, &g.iter().map(|p| (p.tau_c0, p.lo, p.hi)).collect::<Vec<_>>()));
+    }
+    a.series.push(Series::dashed(
+        "the seed: about 30 % smaller (α = 0.7)",
+        GREY,
+        vec![(x_lo, SEED_ALPHA), (x_hi, SEED_ALPHA)],
+    ));
+    a.y_range = Some((0.0, 1.0));
+    a.x_range = Some((x_lo, x_hi));
+    let mut why = Panel::new("τ_c(0) of the MD", "fraction", true, true);
+    let base: Vec<&Point> = pts.iter().filter(|p| (p.nu, p.r) == groups[0]).collect();
+    let series = |f: fn(&Point) -> f64| base.iter().map(|p| (p.tau_c0, f(p))).collect::<Vec<_>>();
+    why.series.push(Series::line_markers(
+        "MD: particles in ≥ 2 contacts",
+        PALETTE[0],
+        series(|p| p.multi),
+        Shape::Square,
+        true,
+    ));
+    why.series.push(Series::line_markers(
+        "ED at α = 1: collisions made elastic by TC",
+        PALETTE[1],
+        series(|p| p.tc1),
+        Shape::Triangle,
+        true,
+    ));
+    why.series.push(Series::line_markers("ED at the fitted α", PALETTE[2], series(|p| p.tca), Shape::Triangle, false));
+    why.legend_upper_left = true;
+    // α against ν at the first r and contact time, when several ν are run.
+    let mut by_nu: Vec<&Point> = pts.iter().filter(|p| p.r == groups[0].1 && p.tau_c0 == pts[0].tau_c0).collect();
+    by_nu.sort_by(|a, b| a.nu.total_cmp(&b.nu));
+    let mut nu_panel = Panel::new("volume fraction ν", "α", false, false);
+    nu_panel.series.push(Series::line_markers(
+        format!("τ_c(0) = {}, r = {}", pts[0].tau_c0, groups[0].1),
+        PALETTE[0],
+        by_nu.iter().map(|p| (p.nu, p.alpha)).collect(),
+        Shape::Circle,
+        true,
+    ));
+    nu_panel.series.extend(bars(PALETTE[0], &by_nu.iter().map(|p| (p.nu, p.lo, p.hi)).collect::<Vec<_>>()));
+    nu_panel.y_range = Some((0.0, 1.0));
+    let several_tc = base.iter().map(|p| p.tau_c0.to_bits()).collect::<std::collections::BTreeSet<_>>().len() > 1;
+    let mut panels = Vec::new();
+    if several_tc {
+        panels.push(a);
+        panels.push(why);
+    }
+    if by_nu.len() > 1 {
+        panels.push(nu_panel);
+    }
+    let stem = "calibration-alpha";
+    render(&Figure::new("α: TC contact time over soft-sphere contact duration", panels), plots, stem)?;
+    s.figure(
+        stem,
+        format!(
+            "{}{}",
+            if several_tc {
+                format!(
+                    "α with its 95 % interval for each MD contact time, per (ν, r), the seed's factor dashed; below \
+                     (ν = {}, r = {}), the fraction of MD particles in two or more contacts at once and of ED \
+                     collisions the TC rule makes elastic, with the same t_c (α = 1) and at the fitted α. ",
+                    groups[0].0, groups[0].1
+                )
+            } else {
+                String::new()
+            },
+            if by_nu.len() > 1 { "α with its 95 % interval against the volume fraction." } else { "" }
+        ),
+    );
+    s.table(
+        &[
+            "τ_c(0)",
+            "ν",
+            "r",
+            "α",
+            "95 % interval",
+            "replicas",
+            "τ window",
+            "MD multi-contact",
+            "ED TC-elastic (α = 1)",
+            "ED TC-elastic (α)",
+            "max E/E_τ − 1: MD",
+            "ED at α = 1",
+        ],
+        pts.iter()
+            .map(|p| {
+                vec![
+                    format!("{}", p.tau_c0),
+                    format!("{}", p.nu),
+                    format!("{}", p.r),
+                    format!("{:.3}{}", p.alpha, if p.edge { " (grid edge)" } else { "" }),
+                    format!("[{:.3}, {:.3}]", p.lo, p.hi),
+                    p.replicas.to_string(),
+                    format!("{:.3}–{:.3}", p.window.0, p.window.1),
+                    format!("{:.4}", p.multi),
+                    format!("{:.3}", p.tc1),
+                    format!("{:.3}", p.tca),
+                    format!("{:.3}", p.md_excess),
+                    format!("{:.3}", p.ed_excess1),
+                ]
+            })
+            .collect(),
+    );
+
+    // The seed's factor, tested against every interval.
+    let holds: Vec<&Point> = pts.iter().filter(|p| p.lo <= SEED_ALPHA && SEED_ALPHA <= p.hi).collect();
+    let (amin, amax) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.alpha), b.max(p.alpha)));
+    let verdict = if holds.is_empty() {
+        format!(
+            "The seed's \"about 30 % smaller\" t_c (α ≈ {SEED_ALPHA}) does not hold: every 95 % interval excludes it; \
+             the measured α lies between {amin:.3} and {amax:.3}, i.e. the TC model needs a contact time {:.0}–{:.0} % \
+             smaller than the soft spheres' to cool like them.",
+            100.0 * (1.0 - amax),
+            100.0 * (1.0 - amin)
+        )
+    } else {
+        format!(
+            "The seed's \"about 30 % smaller\" t_c (α ≈ {SEED_ALPHA}) is inside the 95 % interval at {} of {} points; \
+             α lies between {amin:.3} and {amax:.3}.",
+            holds.len(),
+            pts.len()
+        )
+    };
+    s.para(verdict.clone());
+    findings.push(format!("Calibration: {verdict}"));
+    // Where α depends on the gas: points of the same τ_c(0) whose
+    // intervals do not overlap.
+    let mut dep = Vec::new();
+    for (what, key) in [("ν", 0usize), ("r", 1)] {
+        let mut seen: Vec<(f64, &Point)> = Vec::new();
+        for p in &pts {
+            let (other, this) = if key == 0 { (p.r, p.nu) } else { (p.nu, p.r) };
+            let base_other = if key == 0 { groups[0].1 } else { groups[0].0 };
+            if other == base_other && p.tau_c0 == pts[0].tau_c0 {
+                seen.push((this, p));
+            }
+        }
+        if seen.len() < 2 {
+            continue;
+        }
+        seen.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let list = seen
+            .iter()
+            .map(|(x, p)| format!("{what} = {x}: {:.3} [{:.3}, {:.3}]", p.alpha, p.lo, p.hi))
+            .collect::<Vec<_>>();
+        let separated = seen.windows(2).any(|w| w[0].1.hi < w[1].1.lo || w[1].1.hi < w[0].1.lo);
+        dep.push(format!(
+            "At τ_c(0) = {}: {} — α {} on {what} (95 % intervals {}).",
+            pts[0].tau_c0,
+            list.join(", "),
+            if separated { "depends" } else { "does not measurably depend" },
+            if separated { "separate" } else { "overlap" }
+        ));
+    }
+    for d in &dep {
+        s.para(d.clone());
+        findings.push(format!("Calibration: {d}"));
+    }
+    let ratio = base.iter().map(|p| p.tc1 / p.multi.max(1e-12)).fold(f64::INFINITY, f64::min);
+    if ratio > 1.0 {
+        s.para(format!(
+            "Why α is below 1: with the same t_c the TC rule makes at least {ratio:.0} times more of the ED \
+             collisions elastic than the share of MD particles that are in two or more contacts at once (bottom \
+             panel; ν = {}, r = {}), and those MD contacts still dissipate. The TC window acts far more often than \
+             the multi-contact effect it stands for, so a shorter ED t_c matches the MD cooling.",
+            groups[0].0, groups[0].1
+        ));
+    } else {
+        s.para("The TC-elastic fraction of ED is not above the MD multi-contact fraction at every point here.");
+    }
+    out.push(s);
+    Ok(out)
+}
