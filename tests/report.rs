@@ -242,3 +242,27 @@ fn cluster_growth_report_has_figs_1_3_4_5_and_the_regime_table() {
         }
     }
 }
+
+#[test]
+fn stress_report_has_the_stability_matrix_table_and_heat_map() {
+    let dir = tempfile::tempdir().unwrap();
+    // Steps per contact across the stability limit: refusals and passes.
+    let v = Command::new(env!("CARGO_BIN_EXE_hardsoft"))
+        .current_dir(dir.path())
+        .args(["validate", "--suite", "stress", "--out", "st"])
+        .env("HARDSOFT_STRESS_FILTER", "md-steps-per-contact")
+        .output()
+        .unwrap();
+    assert!(v.status.success(), "{}", String::from_utf8_lossy(&v.stderr));
+    let out = hardsoft(dir.path(), &["report", "st", "--quiet"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let html = std::fs::read_to_string(dir.path().join("st/report.html")).unwrap();
+    assert!(html.contains("Stability matrix (hardsoft validate --suite stress)"));
+    assert!(html.contains("were refused as they must be") && html.contains("0 failed"), "the summary line");
+    assert!(html.contains("md-steps-per-contact-200.000"), "a row of the table");
+    assert!(html.matches("<td>PASS</td>").count() >= 5);
+    let (w, h, distinct) = decode_png(&dir.path().join("st/plots/stress-matrix.png"));
+    assert!(w >= 400 && h >= 200 && distinct >= 3, "{w}×{h}");
+    let svg = std::fs::read_to_string(dir.path().join("st/plots/stress-matrix.svg")).unwrap();
+    roxmltree::Document::parse(&svg).expect("the heat map's SVG is XML");
+}

@@ -12,6 +12,7 @@ pub mod data;
 pub mod growth;
 pub mod html;
 pub mod plot;
+pub mod stress;
 pub mod workprecision;
 
 use crate::gates::GateResult;
@@ -85,7 +86,8 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
     let spec = ALIASES.iter().find(|(a, _)| *a == spec).map(|(_, n)| *n).unwrap_or(spec);
     let path = Path::new(spec);
     let calibration_dir = calibration::is_calibration_dir(path);
-    let (name, inputs): (String, Vec<Input>) = if calibration_dir {
+    let stress_dir = !calibration_dir && stress::is_stress_dir(path);
+    let (name, inputs): (String, Vec<Input>) = if calibration_dir || stress_dir {
         (path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "calibration".into()), Vec::new())
     } else if is_run_dir(path) {
         let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
@@ -110,7 +112,7 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
     let out = match (&opts.out, inputs.first()) {
         (Some(o), _) => o.clone(),
         (None, Some(Input::RunDir(p))) => p.clone(),
-        (None, None) if calibration_dir => path.to_path_buf(),
+        (None, None) if calibration_dir || stress_dir => path.to_path_buf(),
         _ => PathBuf::from("reports").join(if opts.quick { format!("{name}-quick") } else { name.clone() }),
     };
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -175,6 +177,9 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
     body.splice(0..0, growth);
     if calibration_dir {
         body.extend(calibration::sections(path, &plots, &mut findings)?);
+    }
+    if stress_dir {
+        body.extend(stress::sections(path, &plots, &mut findings)?);
     }
     let mut top = Section::new("Findings");
     if findings.is_empty() {

@@ -303,8 +303,33 @@ impl Figure {
     }
 }
 
+/// Anything drawn into both a PNG and an SVG of one size.
+pub trait Drawing {
+    fn size(&self) -> (u32, u32);
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static;
+}
+
+impl Drawing for Figure {
+    fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(self, root)
+    }
+}
+
 /// Writes `<dir>/<stem>.png` and `<dir>/<stem>.svg`.
 pub fn render(fig: &Figure, dir: &Path, stem: &str) -> anyhow::Result<()> {
+    render_drawing(fig, dir, stem)
+}
+
+/// [`render`] for any [`Drawing`], with the embedded font registered.
+pub fn render_drawing<T: Drawing>(d: &T, dir: &Path, stem: &str) -> anyhow::Result<()> {
     register_fonts()?;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     // Both files are written atomically: PNG through a temporary file (the
@@ -312,19 +337,24 @@ pub fn render(fig: &Figure, dir: &Path, stem: &str) -> anyhow::Result<()> {
     let png = dir.join(format!("{stem}.png"));
     let tmp = dir.join(format!(".{stem}.{}.tmp.png", std::process::id()));
     {
-        let root = BitMapBackend::new(&tmp, (fig.width, fig.height)).into_drawing_area();
-        draw(fig, &root).with_context(|| format!("drawing {stem}.png"))?;
+        let root = BitMapBackend::new(&tmp, d.size()).into_drawing_area();
+        d.draw_on(&root).with_context(|| format!("drawing {stem}.png"))?;
         root.present().map_err(|e| anyhow!("writing {}: {e}", tmp.display()))?;
     }
     std::fs::rename(&tmp, &png).with_context(|| format!("cannot write {}", png.display()))?;
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (fig.width, fig.height)).into_drawing_area();
-        draw(fig, &root).with_context(|| format!("drawing {stem}.svg"))?;
+        let root = SVGBackend::with_string(&mut svg, d.size()).into_drawing_area();
+        d.draw_on(&root).with_context(|| format!("drawing {stem}.svg"))?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     crate::output::write_atomic(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
     Ok(())
+}
+
+/// The font the figures use, for drawings outside this module.
+pub fn font(size: f64) -> plotters::style::FontDesc<'static> {
+    (FONT, size).into_font()
 }
 
 fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
