@@ -124,8 +124,13 @@ impl<const D: usize> EdEngine<D> {
             return Err(EngineError::Config(format!("box length {length} must exceed the diameter {sigma_max}")));
         }
         let ncell = (length / sigma_max).floor() as usize;
-        // Fewer than three cells per side would make neighbour cells repeat.
-        let ncell = if ncell < 3 { 1 } else { ncell.min(1 << 10) };
+        // The neighbour cells reach 2 cell widths; only below L/2 is that
+        // the minimum image, so that a pair coming into reach is found by a
+        // crossing event through the image it will collide through. With 3
+        // cells (3σ ≤ L < 4σ) it is not: a pair could switch images without
+        // any event and collide unseen (measured: overlaps up to 0.87σ in
+        // 10^5 collisions at N = 3–5, ν = 0.05). Such boxes use one cell.
+        let ncell = if ncell < 4 { 1 } else { ncell.min(1 << 10) };
         let ncells = ncell.pow(D as u32);
         let mut e = Self {
             pbox: state.pbox,

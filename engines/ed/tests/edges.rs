@@ -92,3 +92,38 @@ fn one_cell_boxes_keep_finding_collisions() {
         assert!(ed.max_overlap() < 1e-9, "N = {n}: overlap {}", ed.max_overlap());
     }
 }
+
+/// Boxes of three cells per side (3σ ≤ L < 4σ): the neighbour cells reach
+/// two widths, more than L/2, so a pair could switch to the image it meets
+/// through without any event. Before the fix these ran with overlaps up to
+/// 0.87σ (N = 3–5 at ν = 0.05 in 3D); now they use the one-cell scheme. The
+/// overlap is checked every 500 collisions over 10^5.
+#[test]
+fn three_cell_boxes_never_let_spheres_overlap() {
+    for (dim, n, nu) in [(3usize, 3usize, 0.05), (3, 4, 0.05), (3, 5, 0.05), (2, 3, 0.2)] {
+        let scene = hardsoft_core::Scene::from_toml(&format!(
+            "dim = {dim}\nparticles = {n}\nvolume_fraction = {nu}\nrestitution = 1.0\n[init]\n\
+             thermalize_collisions = 20\n[stop]\ncollisions = 1\n"
+        ))
+        .unwrap();
+        let worst = if dim == 3 { worst_overlap::<3>(&scene) } else { worst_overlap::<2>(&scene) };
+        assert!(worst < 1e-9, "{dim}D N = {n}: overlap {worst}");
+    }
+}
+
+/// The largest overlap seen every 500 of 10^5 elastic collisions, in a box
+/// that must be three cells wide.
+fn worst_overlap<const D: usize>(scene: &hardsoft_core::Scene) -> f64 {
+    use hardsoft_core::Engine;
+    let (s, _) = hardsoft_ed::init::initial_state::<D>(scene, &mut |_, _| true).unwrap();
+    let l = s.pbox.length;
+    assert!((3.0..4.0).contains(&l), "{D}D N = {}: L = {l} is not a three-cell box", s.len());
+    let cfg = hardsoft_ed::EdConfig { restitution: 1.0, contact_time: 0.0 };
+    let mut ed = hardsoft_ed::EdEngine::new(&s, cfg).unwrap();
+    (1..=200u64)
+        .map(|k| {
+            ed.advance(hardsoft_core::Target::Collisions(500 * k)).unwrap();
+            ed.max_overlap()
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
