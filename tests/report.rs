@@ -185,6 +185,10 @@ fn report_of_an_unknown_scene_or_an_empty_folder_says_what_is_wrong() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("empty") && err.contains("no run"), "{err}");
+    // A folder that shares a built-in scene's name does not hide the scene.
+    std::fs::create_dir_all(dir.path().join("ed-md-3d")).unwrap();
+    let out = hardsoft(dir.path(), &["report", "ed-md-3d", "--out", "rep", "--quiet"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
 /// 2D, strongly dissipative: leaves the HCS early and forms clusters.

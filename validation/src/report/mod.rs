@@ -92,7 +92,11 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
     } else if is_run_dir(path) {
         let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
         (name, vec![Input::RunDir(path.to_path_buf())])
-    } else if path.is_dir() {
+    } else if path.is_dir()
+        && !COMPOSITES.iter().any(|(n, _)| *n == spec)
+        && !scenes::BUILTIN.iter().any(|(n, _)| *n == spec)
+    {
+        // A folder that happens to share a built-in name does not hide it.
         bail!(
             "{spec} is a folder but holds no run (no scene.toml): give a run folder, a scene file or a built-in scene"
         );
@@ -273,7 +277,9 @@ pub fn quick_scene(scene: &Scene) -> (Scene, Option<String>) {
     }
     let has_md = s.engines.iter().any(|e| *e != EngineKind::Ed);
     if let Some(tau) = s.stop.tau {
-        let cap = if has_md { 2.0 } else { 10.0 };
+        // MD costs grow as τ/τ_c(0) (LAMMPS most): τ ≤ 1 keeps --quick under
+        // 2 minutes (measured 2 min 16 s with τ ≤ 2 and one core busy).
+        let cap = if has_md { 1.0 } else { 10.0 };
         if tau > cap {
             changed.push(format!("τ range {tau} → {cap}"));
             s.stop.tau = Some(cap);

@@ -77,7 +77,12 @@ impl Settings {
                 md_replicas: 2,
                 md_tau: 1.0,
                 md_tau_c0: 0.3,
-                steps_per_contact: vec![5.0, 10.0, 20.0, 50.0, 100.0, 200.0],
+                // Dense at the coarse end: at r = 0.99 the error of E(τ = 1)
+                // falls below the statistical floor of the paired comparison
+                // (0.3 % with 2 replicas) from about t_c/10 (measured: 5.5 %,
+                // 0.44 %, 0.097 % at 5, 10, 20), so the order is fitted
+                // where the error stands above it.
+                steps_per_contact: vec![5.0, 6.0, 7.0, 8.0, 10.0, 20.0, 50.0, 100.0, 200.0],
                 // First order: the error at 500 is about 1 % of that at 5, below the
                 // statistical floor of the paired comparison.
                 reference_steps_per_contact: 500.0,
@@ -414,8 +419,15 @@ pub fn sections(
         out.push(sec);
         if let Some((_, Some(o))) = orders.first() {
             findings.push(format!(
-                "{prefix}MD step error: fitted order {o:.2} in dt from the points above the statistical floor (the \
-                 scheme is first order)."
+                "{prefix}MD step error of E(τ): fitted order {o:.2} in dt from the points above the statistical \
+                 floor{}.",
+                if (o - 1.0).abs() > 0.5 {
+                    " (velocity Verlet with half-step damping is first order in the damping, which is weak at this \
+                     restitution: at these coarse steps higher orders dominate; the binary-collision diagram shows \
+                     the orders down to fine steps)"
+                } else {
+                    " (velocity Verlet with half-step damping: first order in the damping term)"
+                }
             ));
         }
     }
