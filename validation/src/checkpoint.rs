@@ -123,10 +123,10 @@ fn write_sealed(path: &Path, enc: Enc) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The bytes of a sealed file; its frame and checksum are checked where it
+/// is decoded ([`Dec::unseal`]).
 fn read_sealed(path: &Path) -> anyhow::Result<Vec<u8>> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    Dec::unseal(&bytes).with_context(|| format!("{} is refused", path.display()))?;
-    Ok(bytes)
+    std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))
 }
 
 fn refused(path: &Path) -> impl Fn(CheckpointError) -> anyhow::Error + '_ {
@@ -281,25 +281,9 @@ pub struct Task {
 }
 
 impl Task {
-    /// A task that keeps nothing (runs outside `hardsoft run`).
-    pub fn none() -> Self {
-        Self {
-            done: PathBuf::new(),
-            progress: PathBuf::new(),
-            out: PathBuf::new(),
-            interval: Duration::MAX,
-            last: Instant::now(),
-            resume: false,
-        }
-    }
-
-    fn keeps(&self) -> bool {
-        !self.done.as_os_str().is_empty()
-    }
-
     /// The finished task's record, when resuming one.
     pub fn finished(&self) -> anyhow::Result<Option<Vec<u8>>> {
-        if !(self.resume && self.keeps() && self.done.exists()) {
+        if !(self.resume && self.done.exists()) {
             return Ok(None);
         }
         read_sealed(&self.done).map(Some)
@@ -307,7 +291,7 @@ impl Task {
 
     /// The snapshot of the task in progress, when resuming one.
     pub fn in_progress(&self) -> anyhow::Result<Option<Vec<u8>>> {
-        if !(self.resume && self.keeps() && self.progress.exists()) {
+        if !(self.resume && self.progress.exists()) {
             return Ok(None);
         }
         read_sealed(&self.progress).map(Some)
@@ -320,9 +304,6 @@ impl Task {
 
     /// Records the outcome; the snapshot in progress is no longer needed.
     pub fn complete(&self, record: Enc) -> anyhow::Result<()> {
-        if !self.keeps() {
-            return Ok(());
-        }
         write_sealed(&self.done, record)?;
         let _ = std::fs::remove_file(&self.progress);
         Ok(())
@@ -332,7 +313,7 @@ impl Task {
     /// has passed or a stop was asked for, and then stops the task.
     pub fn poll(&mut self, snapshot: impl FnOnce() -> Enc) -> anyhow::Result<()> {
         let stop = stop_requested();
-        if self.keeps() && (stop || self.last.elapsed() >= self.interval) {
+        if stop || self.last.elapsed() >= self.interval {
             write_sealed(&self.progress, snapshot())?;
             self.last = Instant::now();
         }

@@ -222,6 +222,21 @@ impl<'a> Dec<'a> {
 pub trait Checkpoint: Sized {
     fn save(&self, enc: &mut Enc);
     fn load(dec: &mut Dec) -> Result<Self, CheckpointError>;
+
+    /// The state alone, sealed as a file's bytes.
+    fn sealed(&self) -> Vec<u8> {
+        let mut e = Enc::new();
+        self.save(&mut e);
+        e.seal()
+    }
+
+    /// Reads what [`Checkpoint::sealed`] wrote, every byte of it.
+    fn from_sealed(file: &[u8]) -> Result<Self, CheckpointError> {
+        let mut d = Dec::unseal(file)?;
+        let x = Self::load(&mut d)?;
+        d.finish()?;
+        Ok(x)
+    }
 }
 
 #[cfg(test)]

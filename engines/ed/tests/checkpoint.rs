@@ -8,16 +8,11 @@ use hardsoft_core::{theory, Checkpoint, Dec, Enc, Engine, Target};
 use hardsoft_ed::{EdConfig, EdEngine};
 
 fn snapshot<E: Checkpoint>(e: &E) -> Vec<u8> {
-    let mut enc = Enc::new();
-    e.save(&mut enc);
-    enc.seal()
+    e.sealed()
 }
 
 fn restore<E: Checkpoint>(file: &[u8]) -> E {
-    let mut d = Dec::unseal(file).expect("a sealed snapshot");
-    let e = E::load(&mut d).expect("a snapshot of this engine");
-    d.finish().expect("every byte read");
-    e
+    E::from_sealed(file).expect("a whole snapshot of this engine")
 }
 
 fn check<const D: usize>(n: usize, nu: f64, config: EdConfig, free_times: f64) {
