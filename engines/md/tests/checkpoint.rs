@@ -3,7 +3,7 @@
 //! byte-identical data files).
 
 use hardsoft_core::lattice::lattice_start;
-use hardsoft_core::{theory, Checkpoint, Dec, Enc, Engine, Target};
+use hardsoft_core::{theory, Checkpoint, Dec, Engine, Target};
 use hardsoft_md::{MdConfig, MdEngine};
 
 fn snapshot<E: Checkpoint>(e: &E) -> Vec<u8> {
