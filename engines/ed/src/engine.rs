@@ -1,9 +1,9 @@
 //! The event-driven engine: hard spheres in a periodic box, cell lists with
-//! cell-crossing events, one pending event per particle kept in a tournament
-//! tree, lazy invalidation by collision counters, particle-local clocks.
+//! cell-crossing events, one pending event per particle kept in an event
+//! calendar, lazy invalidation by collision counters, particle-local clocks.
 
 use crate::collision::{collide, pair_time, pair_time_within, CollisionOutcome};
-use crate::queue::Tournament;
+use crate::queue::Calendar;
 use hardsoft_core::{Engine, EngineError, PeriodicBox, State, Target, Vector};
 
 /// No partner: the pending event is a cell crossing (or nothing).
@@ -16,14 +16,34 @@ const NONE: u32 = u32::MAX;
 const RAPID_LIMIT: u32 = 1000;
 const RAPID_FRACTION: f64 = 1e-10;
 
-/// One particle's delayed state: position `x` at its own time `t`, velocity `v`.
+/// Re-sort the particles in space after this many collisions per particle,
+/// so that neighbours stay close in memory as the gas diffuses.
+const RESORT_COLLISIONS_PER_PARTICLE: u64 = 8;
+
+/// One particle's delayed state: position `x` at its own time `t`, velocity
+/// `v`, and its cell and the next particle in that cell. In 3D this fills
+/// exactly one cache line, so a neighbour check or a step along a cell's
+/// list reads one line.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Body<const D: usize> {
     x: Vector<D>,
     v: Vector<D>,
     t: f64,
+    next: u32,
+    cell: u32,
 }
+
+/// A particle's best predicted collision: time, partner, and the partner's
+/// collision count (low 32 bits) when it was predicted.
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    time: f64,
+    partner: u32,
+    stamp: u32,
+}
+
+const NO_EVENT: Pending = Pending { time: f64::INFINITY, partner: NONE, stamp: 0 };
 
 /// Parameters of the collision rule.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -59,39 +79,33 @@ pub struct EdEngine<const D: usize> {
     growth: f64,
     t_ref: f64,
 
-    // Per particle, struct of arrays.
-    /// Position, velocity and own clock together: a neighbour check reads
-    /// one cache line.
+    // Per particle, struct of arrays, in the engine's own order (particles
+    // are re-sorted in space now and then); `id` maps back to the caller's.
     body: Vec<Body<D>>,
-    /// Collisions of this particle; also the validity stamp of predictions.
-    count: Vec<u64>,
-    /// Time of the last collision (TC model, collapse detection).
-    last_collision: Vec<f64>,
-    rapid: Vec<u32>,
-    cell: Vec<u32>,
-    /// Best predicted collision: time, partner, partner's count then.
-    coll_time: Vec<f64>,
-    coll_partner: Vec<u32>,
-    coll_stamp: Vec<u64>,
+    /// Collisions of this particle (wrapping): the validity stamp of
+    /// predictions.
+    stamp: Vec<u32>,
+    pending: Vec<Pending>,
     /// Next cell crossing: time and direction (`2·axis + (1 if +)`).
     cross_time: Vec<f64>,
     cross_dir: Vec<u8>,
+    /// Time of the last collision (TC model, collapse detection).
+    last_collision: Vec<f64>,
+    rapid: Vec<u32>,
+    id: Vec<u32>,
+    /// Collisions per particle in the caller's order.
+    count: Vec<u64>,
+    next_resort: u64,
 
-    // Cells: doubly linked lists.
+    // Cells: singly linked lists through `Body::next`.
     ncell: usize,
     cell_width: f64,
     head: Vec<u32>,
-    next: Vec<u32>,
-    prev: Vec<u32>,
-    /// Neighbour cells as digits 0, 1, 2 (offset −1, 0, +1) per axis: all
-    /// `3^D`, and per crossing direction the slab that comes into reach.
-    stencil: Vec<[u8; D]>,
-    slabs: Vec<Vec<[u8; D]>>,
     /// Image shifts checked per pair: only the minimum image unless the box
     /// is narrower than two diameters.
     images: Vec<Vector<D>>,
 
-    queue: Tournament,
+    queue: Calendar,
     time: f64,
     counters: EdCounters,
     /// Collisional virial `Σ r_ij · Δp_j` over all collisions (pressure).
@@ -147,45 +161,34 @@ impl<const D: usize> EdEngine<D> {
                 .positions
                 .iter()
                 .zip(&state.velocities)
-                .map(|(x, v)| Body { x: state.pbox.wrap(*x), v: *v, t: state.time })
+                .map(|(x, v)| Body { x: state.pbox.wrap(*x), v: *v, t: state.time, next: NONE, cell: 0 })
                 .collect(),
-            count: vec![0; n],
-            last_collision: vec![f64::NEG_INFINITY; n],
-            rapid: vec![0; n],
-            cell: vec![0; n],
-            coll_time: vec![f64::INFINITY; n],
-            coll_partner: vec![NONE; n],
-            coll_stamp: vec![0; n],
+            stamp: vec![0; n],
+            pending: vec![NO_EVENT; n],
             cross_time: vec![f64::INFINITY; n],
             cross_dir: vec![0; n],
+            last_collision: vec![f64::NEG_INFINITY; n],
+            rapid: vec![0; n],
+            id: (0..n as u32).collect(),
+            count: vec![0; n],
+            next_resort: 0,
             ncell,
             cell_width: length / ncell as f64,
             head: vec![NONE; ncells],
-            next: vec![NONE; n],
-            prev: vec![NONE; n],
-            stencil: Vec::new(),
-            slabs: Vec::new(),
             images,
-            queue: Tournament::new(n),
+            queue: Calendar::new(n),
             time: state.time,
             counters: EdCounters::default(),
             virial: 0.0,
             rapid_dt: 0.0,
         };
-        let digits = |o: &[isize; D]| -> [u8; D] { std::array::from_fn(|k| (o[k] + 1) as u8) };
-        e.stencil = hardsoft_core::state::neighbour_offsets::<D>(ncell).iter().map(digits).collect();
-        e.slabs = (0..2 * D)
-            .map(|dir| {
-                let (axis, digit) = (dir / 2, if dir % 2 == 1 { 2 } else { 0 });
-                e.stencil.iter().copied().filter(|d| d[axis] == digit).collect()
-            })
-            .collect();
         for i in 0..n {
             let c = e.cell_of(&e.body[i].x);
-            e.cell[i] = c as u32;
-            e.insert(i, c);
+            e.body[i].cell = c as u32;
         }
         e.update_rapid_dt();
+        // Sorts, links the cells and fills the queue; then every prediction.
+        e.resort();
         e.predict_all();
         Ok(e)
     }
@@ -204,9 +207,19 @@ impl<const D: usize> EdEngine<D> {
         self.virial
     }
 
-    /// Time of each particle's last collision (−∞ if none).
-    pub fn last_collision_times(&self) -> &[f64] {
-        &self.last_collision
+    /// Time of each particle's last collision (−∞ if none), in the order of
+    /// the initial state.
+    pub fn last_collision_times(&self) -> Vec<f64> {
+        self.by_id(|i| self.last_collision[i])
+    }
+
+    /// A per-particle quantity in the caller's particle order.
+    fn by_id<T: Copy>(&self, f: impl Fn(usize) -> T) -> Vec<T> {
+        let mut out: Vec<T> = (0..self.id.len()).map(&f).collect();
+        for (i, &id) in self.id.iter().enumerate() {
+            out[id as usize] = f(i);
+        }
+        out
     }
 
     /// Contact diameter now.
@@ -267,25 +280,80 @@ impl<const D: usize> EdEngine<D> {
     }
 
     fn insert(&mut self, i: usize, c: usize) {
-        let h = self.head[c];
-        self.next[i] = h;
-        self.prev[i] = NONE;
-        if h != NONE {
-            self.prev[h as usize] = i as u32;
-        }
+        self.body[i].next = self.head[c];
+        self.body[i].cell = c as u32;
         self.head[c] = i as u32;
     }
 
-    fn remove(&mut self, i: usize, c: usize) {
-        let (p, n) = (self.prev[i], self.next[i]);
-        if p != NONE {
-            self.next[p as usize] = n;
-        } else {
-            self.head[c] = n;
+    /// Unlinks `i` from its cell: cells hold about one particle, so walking
+    /// the list is cheaper than keeping back links.
+    fn remove(&mut self, i: usize) {
+        let c = self.body[i].cell as usize;
+        let after = self.body[i].next;
+        let mut p = self.head[c];
+        if p as usize == i {
+            self.head[c] = after;
+            return;
         }
-        if n != NONE {
-            self.prev[n as usize] = p;
+        loop {
+            let n = self.body[p as usize].next;
+            if n as usize == i {
+                self.body[p as usize].next = after;
+                return;
+            }
+            p = n;
         }
+    }
+
+    /// Renumbers the particles in the Morton order of their cells (and by
+    /// old index within a cell: deterministic), relinks the cells and
+    /// rebuilds the queue. Predictions move with their particles.
+    fn resort(&mut self) {
+        let n = self.body.len();
+        let morton = |c: [usize; D]| -> u64 {
+            let mut key = 0u64;
+            for bit in 0..10 {
+                for (k, ck) in c.iter().enumerate() {
+                    key |= (((ck >> bit) & 1) as u64) << (D * bit + k);
+                }
+            }
+            key
+        };
+        // Key and old index in one word (Morton code ≤ 30 bits): one sort
+        // of plain integers, ties impossible.
+        let mut keys: Vec<u64> =
+            (0..n).map(|i| (morton(self.cell_coords(self.body[i].cell as usize)) << 32) | i as u64).collect();
+        keys.sort_unstable();
+        let order: Vec<u32> = keys.iter().map(|&k| k as u32).collect();
+        drop(keys);
+        // New index of each old one, for the partners.
+        let mut new_of = vec![0u32; n];
+        for (k, &old) in order.iter().enumerate() {
+            new_of[old as usize] = k as u32;
+        }
+        for p in &mut self.pending {
+            if p.partner != NONE {
+                p.partner = new_of[p.partner as usize];
+            }
+        }
+        drop(new_of);
+        let mut done = vec![false; n];
+        permute(&mut self.body, &order, &mut done);
+        permute(&mut self.stamp, &order, &mut done);
+        permute(&mut self.pending, &order, &mut done);
+        permute(&mut self.cross_time, &order, &mut done);
+        permute(&mut self.cross_dir, &order, &mut done);
+        permute(&mut self.last_collision, &order, &mut done);
+        permute(&mut self.rapid, &order, &mut done);
+        permute(&mut self.id, &order, &mut done);
+        self.head.fill(NONE);
+        // Backwards, so that each cell's list runs in increasing index.
+        for i in (0..n).rev() {
+            let c = self.body[i].cell as usize;
+            self.insert(i, c);
+        }
+        self.queue.rebuild(self.time, |i| self.pending[i].time.min(self.cross_time[i]));
+        self.next_resort = self.counters.collisions + RESORT_COLLISIONS_PER_PARTICLE * n as u64 / 2;
     }
 
     /// Moves particle `i` along its straight path to time `t`.
@@ -322,20 +390,19 @@ impl<const D: usize> EdEngine<D> {
 
     fn predict_all(&mut self) {
         let n = self.body.len();
-        for i in 0..n {
-            self.coll_time[i] = f64::INFINITY;
-            self.coll_partner[i] = NONE;
-        }
+        self.pending.fill(NO_EVENT);
         for i in 0..n {
             self.cross_time[i] = self.crossing(i);
             self.scan(i, None);
             self.schedule(i);
         }
+        // Bucket width from the new event times.
+        self.queue.rebuild(self.time, |i| self.pending[i].time.min(self.cross_time[i]));
     }
 
     #[inline(always)]
     fn schedule(&mut self, i: usize) {
-        let t = self.coll_time[i].min(self.cross_time[i]);
+        let t = self.pending[i].time.min(self.cross_time[i]);
         self.queue.update(i, t);
     }
 
@@ -344,7 +411,7 @@ impl<const D: usize> EdEngine<D> {
         if self.ncell == 1 {
             return f64::INFINITY;
         }
-        let coords = self.cell_coords(self.cell[i] as usize);
+        let coords = self.cell_coords(self.body[i].cell as usize);
         let (x, v) = (self.body[i].x, self.body[i].v);
         let mut best = f64::INFINITY;
         let mut dir = 0u8;
@@ -370,80 +437,133 @@ impl<const D: usize> EdEngine<D> {
     /// after a crossing), from the current time; keeps the best in `i`'s
     /// slot and tells the partner if it beats the partner's own.
     fn scan(&mut self, i: usize, entered: Option<usize>) {
+        if self.ncell == 1 {
+            return self.scan_box(i);
+        }
         let now = self.time;
         let xi = self.position_at(i, now);
         let vi = self.body[i].v;
         let sigma = self.sigma_at(now);
-        let coords = self.cell_coords(self.cell[i] as usize);
-        let mut best = self.coll_time[i];
-        let mut partner = NONE;
-        let (ncell, half, length) = (self.ncell, 0.5 * self.length, self.length);
-        let single_image = self.images.len() == 1;
-        // Cell index contribution of digit m along axis k, periodic wrap
-        // done once here instead of per neighbour cell.
-        let mut part = [[0usize; 3]; D];
+        let growth = self.growth;
+        let coords = self.cell_coords(self.body[i].cell as usize);
+        let (ncell, length) = (self.ncell, self.length);
+        // Per axis the neighbour cells' index contributions and the image
+        // shift of each (−L, 0, +L): with at least three cells per side each
+        // neighbour cell lies at one image, so no minimum-image test per pair.
+        let mut axis = [[(0usize, 0.0f64); 3]; D];
+        let mut width = [3usize; D];
         let mut stride = 1;
         for k in 0..D {
             let c = coords[k];
-            let below = if c == 0 { ncell - 1 } else { c - 1 };
-            let above = if c + 1 == ncell { 0 } else { c + 1 };
-            part[k] = [below * stride, c * stride, above * stride];
+            let below = if c == 0 { ((ncell - 1) * stride, -length) } else { ((c - 1) * stride, 0.0) };
+            let above = if c + 1 == ncell { (0, length) } else { ((c + 1) * stride, 0.0) };
+            axis[k] = [below, (c * stride, 0.0), above];
+            if let Some(dir) = entered {
+                if dir / 2 == k {
+                    axis[k][0] = if dir % 2 == 1 { above } else { below };
+                    width[k] = 1;
+                }
+            }
             stride *= ncell;
         }
-        let cells = match entered {
-            None => &self.stencil,
-            Some(dir) => &self.slabs[dir],
-        };
-        for d in cells {
-            let mut c = 0usize;
-            for k in 0..D {
-                c += part[k][d[k] as usize];
-            }
-            let mut j = self.head[c];
+        let mut best = self.pending[i].time;
+        let mut partner = NONE;
+        let (body, head) = (&self.body, &self.head);
+        let mut visit = |c: usize, xs: Vector<D>| {
+            let mut j = head[c];
             while j != NONE {
                 let ju = j as usize;
-                j = self.next[ju];
+                let bj = &body[ju];
+                j = bj.next;
                 if ju == i {
                     continue;
                 }
-                // Minimum image: neighbour cells lie within one box length.
-                let bj = &self.body[ju];
-                let mut r12 = bj.x + bj.v * (now - bj.t) - xi;
-                for k in 0..D {
-                    if r12[k] > half {
-                        r12[k] -= length;
-                    } else if r12[k] < -half {
-                        r12[k] += length;
-                    }
-                }
+                let r12 = bj.x + bj.v * (now - bj.t) - xs;
                 let v12 = bj.v - vi;
-                let horizon = best - now;
-                if single_image {
-                    if let Some(dt) = pair_time_within(&r12, &v12, sigma, self.growth, horizon) {
-                        best = now + dt;
-                        partner = ju as u32;
+                if let Some(dt) = pair_time_within(&r12, &v12, sigma, growth, best - now) {
+                    best = now + dt;
+                    partner = ju as u32;
+                }
+            }
+        };
+        // Own position shifted to each neighbour cell's image; in 2D the
+        // third axis is a single layer.
+        let (zs, nz) = match axis.get(2) {
+            Some(z) => (*z, width[2]),
+            None => ([(0, 0.0); 3], 1),
+        };
+        for &(cz, sz) in &zs[..nz] {
+            for &(cy, sy) in &axis[1][..width[1]] {
+                for &(cx, sx) in &axis[0][..width[0]] {
+                    let mut xs = xi;
+                    xs[0] -= sx;
+                    xs[1] -= sy;
+                    if D == 3 {
+                        xs[D - 1] -= sz;
                     }
-                } else {
-                    for shift in &self.images {
-                        if let Some(dt) = pair_time(&(r12 + shift), &v12, sigma, self.growth) {
-                            if now + dt < best {
-                                best = now + dt;
-                                partner = ju as u32;
-                            }
+                    visit(cx + cy + cz, xs);
+                }
+            }
+        }
+        self.offer(i, best, partner);
+    }
+
+    /// [`Self::scan`] for a box that is one cell: every particle, at the
+    /// minimum image (or every image, when the box is narrower than 2σ).
+    fn scan_box(&mut self, i: usize) {
+        let now = self.time;
+        let xi = self.position_at(i, now);
+        let vi = self.body[i].v;
+        let sigma = self.sigma_at(now);
+        let mut best = self.pending[i].time;
+        let mut partner = NONE;
+        let (half, length) = (0.5 * self.length, self.length);
+        let single_image = self.images.len() == 1;
+        let mut j = self.head[0];
+        while j != NONE {
+            let ju = j as usize;
+            let bj = &self.body[ju];
+            j = bj.next;
+            if ju == i {
+                continue;
+            }
+            let mut r12 = bj.x + bj.v * (now - bj.t) - xi;
+            for k in 0..D {
+                if r12[k] > half {
+                    r12[k] -= length;
+                } else if r12[k] < -half {
+                    r12[k] += length;
+                }
+            }
+            let v12 = bj.v - vi;
+            if single_image {
+                if let Some(dt) = pair_time_within(&r12, &v12, sigma, self.growth, best - now) {
+                    best = now + dt;
+                    partner = ju as u32;
+                }
+            } else {
+                for shift in &self.images {
+                    if let Some(dt) = pair_time(&(r12 + shift), &v12, sigma, self.growth) {
+                        if now + dt < best {
+                            best = now + dt;
+                            partner = ju as u32;
                         }
                     }
                 }
             }
         }
+        self.offer(i, best, partner);
+    }
+
+    /// Keeps `i`'s best collision found by a scan, and tells the partner if
+    /// it beats the partner's own.
+    #[inline(always)]
+    fn offer(&mut self, i: usize, best: f64, partner: u32) {
         if partner != NONE {
             let p = partner as usize;
-            self.coll_time[i] = best;
-            self.coll_partner[i] = partner;
-            self.coll_stamp[i] = self.count[p];
-            if best < self.coll_time[p] {
-                self.coll_time[p] = best;
-                self.coll_partner[p] = i as u32;
-                self.coll_stamp[p] = self.count[i];
+            self.pending[i] = Pending { time: best, partner, stamp: self.stamp[p] };
+            if best < self.pending[p].time {
+                self.pending[p] = Pending { time: best, partner: i as u32, stamp: self.stamp[i] };
                 self.schedule(p);
             }
         }
@@ -451,8 +571,7 @@ impl<const D: usize> EdEngine<D> {
 
     /// Forgets `i`'s collision prediction and finds its next events anew.
     fn repredict(&mut self, i: usize) {
-        self.coll_time[i] = f64::INFINITY;
-        self.coll_partner[i] = NONE;
+        self.pending[i] = NO_EVENT;
         self.advance_particle(i, self.time);
         self.cross_time[i] = self.crossing(i);
         self.scan(i, None);
@@ -466,19 +585,24 @@ impl<const D: usize> EdEngine<D> {
         if t > t_max {
             return Ok(false);
         }
-        if self.cross_time[i] <= self.coll_time[i] {
+        self.queue.taken();
+        let ev = self.pending[i];
+        if self.cross_time[i] <= ev.time {
             self.time = t;
             self.cell_crossing(i, t);
             return Ok(true);
         }
-        let j = self.coll_partner[i] as usize;
-        if self.coll_stamp[i] != self.count[j] {
+        let j = ev.partner as usize;
+        if ev.stamp != self.stamp[j] {
             self.counters.stale += 1;
             self.repredict(i);
             return Ok(true);
         }
         self.time = t;
         self.binary_collision(i, j, t)?;
+        if self.counters.collisions >= self.next_resort {
+            self.resort();
+        }
         Ok(true)
     }
 
@@ -487,8 +611,7 @@ impl<const D: usize> EdEngine<D> {
         self.advance_particle(i, t);
         let dir = self.cross_dir[i] as usize;
         let (axis, up) = (dir / 2, dir % 2 == 1);
-        let mut coords = self.cell_coords(self.cell[i] as usize);
-        let old = self.cell[i] as usize;
+        let mut coords = self.cell_coords(self.body[i].cell as usize);
         // Put the particle exactly on the boundary it crosses; wrap at the box.
         if up {
             if coords[axis] + 1 == self.ncell {
@@ -507,9 +630,8 @@ impl<const D: usize> EdEngine<D> {
             coords[axis] -= 1;
         }
         let new = self.cell_index(&coords);
-        self.remove(i, old);
+        self.remove(i);
         self.insert(i, new);
-        self.cell[i] = new as u32;
         self.cross_time[i] = self.crossing(i);
         self.scan(i, Some(dir));
         self.schedule(i);
@@ -539,7 +661,8 @@ impl<const D: usize> EdEngine<D> {
                 self.rapid[p] = 0;
             }
             self.last_collision[p] = t;
-            self.count[p] += 1;
+            self.stamp[p] = self.stamp[p].wrapping_add(1);
+            self.count[self.id[p] as usize] += 1;
         }
         if self.rapid[i] >= RAPID_LIMIT || self.rapid[j] >= RAPID_LIMIT {
             return Err(self.collapse_error(i, j, t));
@@ -560,16 +683,18 @@ impl<const D: usize> EdEngine<D> {
         let involved: Vec<String> = (0..self.rapid.len())
             .filter(|&p| self.rapid[p] >= RAPID_LIMIT / 2)
             .take(12)
-            .map(|p| p.to_string())
+            .map(|p| self.id[p].to_string())
             .collect();
         let free = self.rapid_dt / RAPID_FRACTION;
         EngineError::InelasticCollapse {
             time: t,
             detail: format!(
-                "particles {i} and {j} (and {} in all: {}) collided {RAPID_LIMIT} times in a row, each within {:.1e} of \
+                "particles {} and {} (and {} in all: {}) collided {RAPID_LIMIT} times in a row, each within {:.1e} of \
                  the previous (the free time is about {:.3e}); without the TC model the inelastic hard-sphere gas \
                  collapses at restitution {}. Switch the TC model on, e.g. `[ed] contact_time = {:.1e}` \
                  (about 1e-4 of the free time), or raise the restitution",
+                self.id[i],
+                self.id[j],
                 involved.len(),
                 involved.join(" "),
                 self.rapid_dt,
@@ -639,9 +764,32 @@ impl<const D: usize> Engine<D> for EdEngine<D> {
             diameter: self.sigma_at(t),
             mass: self.mass,
             time: t,
-            positions: (0..self.body.len()).map(|i| self.pbox.wrap(self.position_at(i, t))).collect(),
-            velocities: self.body.iter().map(|b| b.v).collect(),
+            positions: self.by_id(|i| self.pbox.wrap(self.position_at(i, t))),
+            velocities: self.by_id(|i| self.body[i].v),
             meta: Vec::new(),
+        }
+    }
+}
+
+/// Applies `order` (new position k takes old element `order[k]`) in place,
+/// cycle by cycle: no second copy of the array.
+fn permute<T: Copy>(v: &mut [T], order: &[u32], done: &mut [bool]) {
+    done.fill(false);
+    for start in 0..v.len() {
+        if done[start] {
+            continue;
+        }
+        let first = v[start];
+        let mut k = start;
+        loop {
+            done[k] = true;
+            let from = order[k] as usize;
+            if from == start {
+                v[k] = first;
+                break;
+            }
+            v[k] = v[from];
+            k = from;
         }
     }
 }

@@ -1,10 +1,266 @@
-//! A tournament tree over particles: each leaf holds one particle's next
-//! event time, each inner node the (time, particle) of the earlier of its
-//! two children. Update and minimum are O(log N) and O(1), with no
-//! allocation per event; an update stops as soon as a match result is
-//! unchanged.
+//! Event queues over particles, each particle holding one pending event
+//! time (its key); both give the smallest key with ties to the lower index,
+//! so they process events in the same order.
+//!
+//! - [`Calendar`] (after Paul 2007): buckets of a fixed width in time,
+//!   O(1) per update; only the current bucket is ordered (a binary heap).
+//!   The width follows the event rate, so a cooling gas whose time scales
+//!   slow by decades keeps a few events per bucket.
+//! - [`Tournament`]: a tournament tree, O(log N) per update; kept as the
+//!   reference the calendar is tested (and benchmarked) against.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+/// Not in any bucket (key infinite).
+const NOWHERE: u32 = u32::MAX;
+/// In the ordered current bucket.
+const IN_HEAP: u32 = u32::MAX - 1;
+/// Events per bucket the width aims at.
+const EVENTS_PER_BUCKET: f64 = 8.0;
+
+/// A heap entry: ordered so that `BinaryHeap` pops the smallest time, ties
+/// to the lower particle.
+#[derive(Clone, Copy, Debug)]
+struct Entry(f64, u32);
+
+impl PartialEq for Entry {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+impl Eq for Entry {}
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Entry {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
+    }
+}
+
+pub struct Calendar {
+    key: Vec<f64>,
+    /// Where each particle's event is: a bucket of the ring, the overflow
+    /// list (`nb`), the heap, or nowhere; with links in its bucket's list.
+    place: Vec<u32>,
+    next: Vec<u32>,
+    prev: Vec<u32>,
+    /// List heads: `nb` ring buckets, then the overflow list.
+    heads: Vec<u32>,
+    nb: usize,
+    /// Bucket `a` covers `[origin + a·width, origin + (a+1)·width)`; the
+    /// origin moves to the present at every rebuild.
+    origin: f64,
+    width: f64,
+    inv_width: f64,
+    /// Current bucket (absolute), and the first bucket of this ring turn.
+    cur: u64,
+    turn_start: u64,
+    /// Events taken from the queue during this turn (for the width).
+    popped: u64,
+    heap: BinaryHeap<Entry>,
+    live: usize,
+}
+
+impl Calendar {
+    pub fn new(n: usize) -> Self {
+        let nb = (n / 2).next_power_of_two().max(16);
+        Self {
+            key: vec![f64::INFINITY; n],
+            place: vec![NOWHERE; n],
+            next: vec![NOWHERE; n],
+            prev: vec![NOWHERE; n],
+            heads: vec![NOWHERE; nb + 1],
+            nb,
+            origin: 0.0,
+            width: 1.0,
+            inv_width: 1.0,
+            cur: 0,
+            turn_start: 0,
+            popped: 0,
+            heap: BinaryHeap::new(),
+            live: 0,
+        }
+    }
+
+    pub fn key(&self, i: usize) -> f64 {
+        self.key[i]
+    }
+
+    /// Sets every key from `key` and chooses the width from them, with the
+    /// origin at `now`: O(N).
+    pub fn rebuild(&mut self, now: f64, mut key: impl FnMut(usize) -> f64) {
+        for i in 0..self.key.len() {
+            self.key[i] = key(i);
+        }
+        // Each particle's next event lies on average `mean(key − now)`
+        // ahead, so the gas has about `live / mean(key − now)` events per
+        // unit time (fewer than happen: predictions get superseded; the
+        // first turn of the ring corrects it).
+        let (mut sum, mut live) = (0.0, 0usize);
+        for &k in &self.key {
+            if k.is_finite() {
+                sum += (k - now).max(0.0);
+                live += 1;
+            }
+        }
+        let live = live.max(1) as f64;
+        self.reorigin(now, EVENTS_PER_BUCKET * sum / (live * live));
+    }
+
+    /// Re-buckets every event with the origin at `now` and bucket `width`.
+    fn reorigin(&mut self, now: f64, width: f64) {
+        self.width = if width > 0.0 && width.is_finite() { width } else { 1.0 };
+        self.inv_width = 1.0 / self.width;
+        self.origin = now;
+        self.cur = 0;
+        self.turn_start = 0;
+        self.popped = 0;
+        self.live = 0;
+        self.heap.clear();
+        self.heads.fill(NOWHERE);
+        self.place.fill(NOWHERE);
+        for i in 0..self.key.len() {
+            let k = self.key[i];
+            if k.is_finite() {
+                self.key[i] = f64::INFINITY;
+                self.update(i, k);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn bucket(&self, t: f64) -> u64 {
+        // Monotone in t, so buckets never reorder two events; an event a
+        // hair before the current bucket's start (round-off) belongs to it.
+        (((t - self.origin) * self.inv_width).max(0.0) as u64).max(self.cur)
+    }
+
+    #[inline(always)]
+    fn link(&mut self, i: usize, list: usize) {
+        let h = self.heads[list];
+        self.next[i] = h;
+        self.prev[i] = NOWHERE;
+        if h != NOWHERE {
+            self.prev[h as usize] = i as u32;
+        }
+        self.heads[list] = i as u32;
+        self.place[i] = list as u32;
+    }
+
+    #[inline(always)]
+    fn unlink(&mut self, i: usize) {
+        let (p, n) = (self.prev[i], self.next[i]);
+        if p != NOWHERE {
+            self.next[p as usize] = n;
+        } else {
+            self.heads[self.place[i] as usize] = n;
+        }
+        if n != NOWHERE {
+            self.prev[n as usize] = p;
+        }
+    }
+
+    /// Sets the key of particle `i` (∞: no event).
+    #[inline]
+    pub fn update(&mut self, i: usize, t: f64) {
+        let old = self.key[i];
+        if t == old {
+            return;
+        }
+        match self.place[i] {
+            NOWHERE => {}
+            // Left in the heap: stale now that the key differs.
+            IN_HEAP => {}
+            _ => self.unlink(i),
+        }
+        if old.is_finite() {
+            self.live -= 1;
+        }
+        self.key[i] = t;
+        if !t.is_finite() {
+            self.place[i] = NOWHERE;
+            return;
+        }
+        self.live += 1;
+        let a = self.bucket(t);
+        if a == self.cur {
+            self.heap.push(Entry(t, i as u32));
+            self.place[i] = IN_HEAP;
+        } else if a < self.turn_start + self.nb as u64 {
+            self.link(i, (a % self.nb as u64) as usize);
+        } else {
+            self.link(i, self.nb);
+        }
+    }
+
+    /// The particle with the smallest key and that key (∞ when none).
+    #[inline]
+    pub fn min(&mut self) -> (usize, f64) {
+        loop {
+            while let Some(&Entry(t, i)) = self.heap.peek() {
+                let iu = i as usize;
+                if self.place[iu] == IN_HEAP && self.key[iu] == t {
+                    return (iu, t);
+                }
+                self.heap.pop();
+            }
+            if self.live == 0 {
+                return (0, f64::INFINITY);
+            }
+            self.advance();
+        }
+    }
+
+    /// Moves to the next bucket and orders its events.
+    fn advance(&mut self) {
+        self.cur += 1;
+        if self.cur == self.turn_start + self.nb as u64 {
+            // A turn of the ring: adapt the width to the event rate seen,
+            // or bring the overflow in reach.
+            let expected = EVENTS_PER_BUCKET * self.nb as f64;
+            let seen = self.popped as f64;
+            if seen > 2.0 * expected || seen < 0.5 * expected {
+                // The width that would have held EVENTS_PER_BUCKET (at most
+                // 64 times wider at once when the turn was empty).
+                let now = self.origin + self.cur as f64 * self.width;
+                let width = self.width * (expected / seen.max(expected / 64.0));
+                return self.reorigin(now, width);
+            }
+            self.turn_start = self.cur;
+            self.popped = 0;
+            let mut j = std::mem::replace(&mut self.heads[self.nb], NOWHERE);
+            while j != NOWHERE {
+                let ju = j as usize;
+                j = self.next[ju];
+                let t = self.key[ju];
+                self.key[ju] = f64::INFINITY;
+                self.live -= 1;
+                self.update(ju, t);
+            }
+        }
+        let list = (self.cur % self.nb as u64) as usize;
+        let mut j = std::mem::replace(&mut self.heads[list], NOWHERE);
+        while j != NOWHERE {
+            let ju = j as usize;
+            j = self.next[ju];
+            self.heap.push(Entry(self.key[ju], ju as u32));
+            self.place[ju] = IN_HEAP;
+        }
+    }
+
+    /// Counts one event taken (for the width adaptation).
+    #[inline(always)]
+    pub fn taken(&mut self) {
+        self.popped += 1;
+    }
+}
 
 pub struct Tournament {
+    len: usize,
     leaves: usize,
     /// Implicit binary tree: node `n` has children `2n`, `2n+1`; leaf `i` is
     /// node `leaves + i`. Each node holds the winning (time, particle) of its
@@ -22,7 +278,7 @@ impl Tournament {
         for node in (1..leaves).rev() {
             nodes[node] = Self::winner(nodes[2 * node], nodes[2 * node + 1]);
         }
-        Self { leaves, nodes }
+        Self { len: n, leaves, nodes }
     }
 
     #[inline(always)]
@@ -32,6 +288,18 @@ impl Tournament {
             b
         } else {
             a
+        }
+    }
+
+    /// Sets every leaf's key from `key` and replays all matches: O(N).
+    pub fn rebuild(&mut self, key: impl Fn(usize) -> f64) {
+        let n = self.leaves;
+        for i in 0..n {
+            let k = if i < self.len { key(i) } else { f64::INFINITY };
+            self.nodes[n + i] = (k, i as u32);
+        }
+        for node in (1..n).rev() {
+            self.nodes[node] = Self::winner(self.nodes[2 * node], self.nodes[2 * node + 1]);
         }
     }
 
@@ -79,6 +347,47 @@ mod tests {
         assert_eq!(q.min(), (3, 1.5));
         q.update(4, 0.5);
         assert_eq!(q.min(), (4, 0.5));
+    }
+
+    #[test]
+    fn calendar_matches_the_tournament_under_event_like_updates() {
+        // Keys only move forward from the current minimum, spread over
+        // decades of time scale (the slowing of a cooling gas), with ties.
+        for n in [1usize, 2, 37, 1000] {
+            let mut q = Tournament::new(n);
+            let mut c = Calendar::new(n);
+            let mut x: u64 = 99;
+            let mut rnd = || {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (x >> 11) as f64 / (1u64 << 53) as f64
+            };
+            c.rebuild(0.0, |_| f64::INFINITY);
+            for i in 0..n {
+                let k = rnd();
+                q.update(i, k);
+                c.update(i, k);
+            }
+            for step in 0..50_000 {
+                let (i, t) = q.min();
+                assert_eq!(c.min(), (i, t), "n={n} step={step}");
+                c.taken();
+                let scale = 10f64.powf((step / 5000) as f64 * 0.5);
+                let dt = if rnd() < 0.05 { 0.0 } else { (rnd() * scale * 100.0).round() / 100.0 };
+                let k = if rnd() < 0.01 { f64::INFINITY } else { t + dt };
+                q.update(i, k);
+                c.update(i, k);
+                let j = (rnd() * n as f64) as usize % n;
+                let kj = if q.key(j).is_finite() { t + rnd() * scale } else { q.key(j) };
+                q.update(j, kj);
+                c.update(j, kj);
+                if q.min().1 == f64::INFINITY {
+                    for i in 0..n {
+                        q.update(i, t + rnd());
+                        c.update(i, q.key(i));
+                    }
+                }
+            }
+        }
     }
 
     #[test]
