@@ -8,7 +8,7 @@
 //!
 //! Options: `--dim D` (3), `--restitution r` (1), `--tau-c0 x` (0),
 //! `--thermalize c` (elastic collisions per particle before the timed part,
-//! 20), `--seed s` (1), `--tau T` (a cooling run to scaled time `T` instead of
+//! 20), `--seed s` (1), `--strategy cells|lists` (the engine's choice), `--tau T` (a cooling run to scaled time `T` instead of
 //! a fixed number of collisions; rates are reported per tenth of the run).
 //! The state is prepared and thermalized outside the timed part; one JSON
 //! object goes to stdout. CPU time is the process's own (from
@@ -16,7 +16,7 @@
 
 use hardsoft_core::theory::time_from_scaled;
 use hardsoft_core::{Engine, Scene, Target};
-use hardsoft_ed::{init::initial_state, EdConfig, EdEngine};
+use hardsoft_ed::{init::initial_state, EdConfig, EdEngine, Strategy};
 use std::time::Instant;
 
 /// CPU time of this process in seconds (on-CPU nanoseconds).
@@ -44,6 +44,7 @@ struct Args {
     thermalize: f64,
     seed: u64,
     tau: Option<f64>,
+    strategy: Option<Strategy>,
 }
 
 fn parse() -> Args {
@@ -60,6 +61,7 @@ fn parse() -> Args {
         thermalize: 20.0,
         seed: 1,
         tau: None,
+        strategy: None,
     };
     let mut it = raw.into_iter();
     while let Some(x) = it.next() {
@@ -71,6 +73,13 @@ fn parse() -> Args {
             "--thermalize" => a.thermalize = val().parse().unwrap(),
             "--seed" => a.seed = val().parse().unwrap(),
             "--tau" => a.tau = Some(val().parse().unwrap()),
+            "--strategy" => {
+                a.strategy = Some(match val().as_str() {
+                    "cells" => Strategy::Cells,
+                    "lists" => Strategy::NeighbourLists,
+                    s => panic!("--strategy cells|lists, not {s}"),
+                })
+            }
             _ => pos.push(x),
         }
     }
@@ -104,6 +113,10 @@ fn run<const D: usize>(a: &Args) {
     let config = EdConfig { restitution: a.restitution, contact_time: scene.ed_contact_time() };
     let k0 = s0.kinetic_energy();
     let mut ed = EdEngine::new(&s0, config).unwrap();
+    drop(s0);
+    if let Some(s) = a.strategy {
+        ed.set_strategy(s);
+    }
     let (w0, c0) = (Instant::now(), cpu_seconds());
     let mut tenths = Vec::new();
     match a.tau {
@@ -127,13 +140,14 @@ fn run<const D: usize>(a: &Args) {
     println!(
         "{{\"engine\": \"hardsoft-ed\", \"dim\": {D}, \"n\": {}, \"nu\": {}, \"restitution\": {}, \"tau_c0\": {}, \
          \"collisions\": {c}, \"wall_s\": {wall:.3}, \"cpu_s\": {cpu:.3}, \"collisions_per_cpu_s\": {:.0}, \
-         \"crossings\": {}, \"stale\": {}, \"energy_ratio\": {:.6e}, \"prepare_s\": {prep_s:.2}, \
+         \"strategy\": \"{:?}\", \"crossings_or_rebuilds\": {}, \"stale\": {}, \"energy_ratio\": {:.6e}, \"prepare_s\": {prep_s:.2}, \
          \"peak_rss_bytes\": {rss}, \"bytes_per_particle\": {:.1}, \"rate_per_tenth\": [{}]}}",
         a.n,
         a.nu,
         a.restitution,
         a.tau_c0,
         c as f64 / cpu,
+        ed.strategy(),
         counters.crossings,
         counters.stale,
         ed.kinetic_energy() / k0,

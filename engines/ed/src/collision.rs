@@ -83,6 +83,26 @@ pub fn pair_time_within<const D: usize>(
     pair_time(r12, v12, sigma, growth).filter(|&t| t < horizon)
 }
 
+/// [`pair_time`] without diameter growth as one number, `∞` for no contact,
+/// computed without branches: a neighbour scan then never mispredicts on
+/// whether a pair approaches (half of them do, at random). Same formula and
+/// same rules, so the same time to the last bit.
+#[inline(always)]
+pub fn pair_time_or_inf<const D: usize>(r12: &Vector<D>, v12: &Vector<D>, sigma: f64) -> f64 {
+    let b = r12.dot(v12);
+    let r2 = r12.norm_squared();
+    let v2 = v12.norm_squared();
+    let c = r2 - sigma * sigma;
+    let disc = b * b - v2 * c;
+    let approaching = b < 0.0 && b * b >= ROUND_OFF_APPROACH * r2 * v2;
+    let t = if c <= 0.0 { 0.0 } else { c / (disc.max(0.0).sqrt() - b) };
+    if approaching && (c <= 0.0 || disc >= 0.0) {
+        t
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// The velocity change of a collision.
 pub struct CollisionOutcome<const D: usize> {
     /// Subtract from particle 1, add to particle 2.
@@ -144,6 +164,24 @@ mod tests {
         // Touching pair whose normal relative velocity is round-off.
         let r12 = Vector::<3>::new(1.0 - 1e-16, 0.0, 0.0);
         assert_eq!(pair_time(&r12, &Vector::<3>::new(-1e-18, 1.0, 0.0), 1.0, 0.0), None);
+    }
+
+    #[test]
+    fn branchless_time_equals_pair_time() {
+        let mut x: u64 = 5;
+        let mut u = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..100_000 {
+            let r = Vector::<3>::new(1.6 * u(), 1.6 * u(), 1.6 * u());
+            let v = Vector::<3>::new(u(), u(), u());
+            let expect = pair_time(&r, &v, 1.0, 0.0).unwrap_or(f64::INFINITY);
+            assert_eq!(pair_time_or_inf(&r, &v, 1.0).to_bits(), expect.to_bits(), "{r:?} {v:?}");
+        }
+        let touching = Vector::<3>::new(0.999, 0.0, 0.0);
+        assert_eq!(pair_time_or_inf(&touching, &Vector::<3>::new(-1.0, 0.0, 0.0), 1.0), 0.0);
+        assert_eq!(pair_time_or_inf(&touching, &Vector::<3>::new(1.0, 0.0, 0.0), 1.0), f64::INFINITY);
     }
 
     #[test]

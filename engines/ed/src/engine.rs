@@ -2,7 +2,7 @@
 //! cell-crossing events, one pending event per particle kept in an event
 //! calendar, lazy invalidation by collision counters, particle-local clocks.
 
-use crate::collision::{collide, pair_time, pair_time_within, CollisionOutcome};
+use crate::collision::{collide, pair_time, pair_time_or_inf, pair_time_within, CollisionOutcome};
 use crate::queue::Calendar;
 use hardsoft_core::{Engine, EngineError, PeriodicBox, State, Target, Vector};
 
@@ -19,6 +19,27 @@ const RAPID_FRACTION: f64 = 1e-10;
 /// Re-sort the particles in space after this many collisions per particle,
 /// so that neighbours stay close in memory as the gas diffuses.
 const RESORT_COLLISIONS_PER_PARTICLE: u64 = 8;
+
+/// Shell of the neighbour lists, in diameters: a list holds every particle
+/// whose list centre lies within `σ (1 + SHELL)`, and is rebuilt when its
+/// particle has moved `σ SHELL / 2` from its centre (EDMD's "Single" scheme).
+const SHELL: f64 = 0.5;
+/// Capacity of one neighbour list; a denser packing than ever fits (about
+/// 20 at random close packing) switches the run back to cells.
+const MAX_NEIGHBOURS: usize = 32;
+/// From this volume fraction on, neighbour lists beat cells (measured).
+const LISTS_FROM_VOLUME_FRACTION: f64 = 0.35;
+
+/// How the engine finds the possible partners of a particle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Strategy {
+    /// Cells of width ≥ σ with cell-crossing events; scans `3^D` cells.
+    Cells,
+    /// Per-particle neighbour lists with a shell, rebuilt from cells of
+    /// width ≥ σ(1 + SHELL) when the particle leaves its shell; scans only
+    /// the list. Cheaper in dense gases, where particles rarely leave it.
+    NeighbourLists,
+}
 
 /// One particle's delayed state: position `x` at its own time `t`, velocity
 /// `v`, and its cell and the next particle in that cell. In 3D this fills
@@ -86,6 +107,11 @@ pub struct EdEngine<const D: usize> {
     /// predictions.
     stamp: Vec<u32>,
     pending: Vec<Pending>,
+    /// The second-best collision of the same scan: when the best goes
+    /// stale and this partner has not collided since, it is the next event
+    /// without a new scan (every pair with a partner that did collide was
+    /// seen by that partner's own scan).
+    runner_up: Vec<Pending>,
     /// Next cell crossing: time and direction (`2·axis + (1 if +)`).
     cross_time: Vec<f64>,
     cross_dir: Vec<u8>,
@@ -96,6 +122,13 @@ pub struct EdEngine<const D: usize> {
     /// Collisions per particle in the caller's order.
     count: Vec<u64>,
     next_resort: u64,
+
+    strategy: Strategy,
+    sigma_max: f64,
+    /// Neighbour lists (empty with cells): centre, members, count.
+    centre: Vec<Vector<D>>,
+    neighbours: Vec<[u32; MAX_NEIGHBOURS]>,
+    n_neighbours: Vec<u8>,
 
     // Cells: singly linked lists through `Body::next`.
     ncell: usize,
@@ -165,6 +198,7 @@ impl<const D: usize> EdEngine<D> {
                 .collect(),
             stamp: vec![0; n],
             pending: vec![NO_EVENT; n],
+            runner_up: vec![NO_EVENT; n],
             cross_time: vec![f64::INFINITY; n],
             cross_dir: vec![0; n],
             last_collision: vec![f64::NEG_INFINITY; n],
@@ -172,6 +206,11 @@ impl<const D: usize> EdEngine<D> {
             id: (0..n as u32).collect(),
             count: vec![0; n],
             next_resort: 0,
+            strategy: Strategy::Cells,
+            sigma_max,
+            centre: Vec::new(),
+            neighbours: Vec::new(),
+            n_neighbours: Vec::new(),
             ncell,
             cell_width: length / ncell as f64,
             head: vec![NONE; ncells],
@@ -182,15 +221,192 @@ impl<const D: usize> EdEngine<D> {
             virial: 0.0,
             rapid_dt: 0.0,
         };
-        for i in 0..n {
-            let c = e.cell_of(&e.body[i].x);
-            e.body[i].cell = c as u32;
-        }
         e.update_rapid_dt();
-        // Sorts, links the cells and fills the queue; then every prediction.
-        e.resort();
-        e.predict_all();
+        let nu = n as f64 * hardsoft_core::geometry::particle_volume(D, state.diameter) / state.pbox.volume(D);
+        let lists = growth == 0.0 && nu >= LISTS_FROM_VOLUME_FRACTION;
+        e.setup(if lists { Strategy::NeighbourLists } else { Strategy::Cells });
         Ok(e)
+    }
+
+    /// The partner search in use.
+    pub fn strategy(&self) -> Strategy {
+        self.strategy
+    }
+
+    /// Switches the partner search (for benchmarks; the engine chooses by
+    /// density). Lists need a box of at least three list cells per side and
+    /// constant diameters; otherwise cells stay.
+    pub fn set_strategy(&mut self, strategy: Strategy) {
+        self.setup(strategy);
+    }
+
+    /// Brings every particle to now inside the box, sizes and fills the
+    /// cells for `strategy`, builds the lists, sorts, and predicts anew.
+    fn setup(&mut self, strategy: Strategy) {
+        let t = self.time;
+        for b in &mut self.body {
+            b.x += b.v * (t - b.t);
+            b.t = t;
+            b.x = self.pbox.wrap(b.x);
+        }
+        let reach = self.sigma_max * (1.0 + SHELL);
+        let lists_fit = (self.length / reach).floor() >= 3.0 && self.growth == 0.0;
+        let strategy = if lists_fit { strategy } else { Strategy::Cells };
+        let width = if strategy == Strategy::Cells { self.sigma_max } else { reach };
+        let ncell = (self.length / width).floor() as usize;
+        // Fewer than three cells per side would make neighbour cells repeat.
+        self.ncell = if ncell < 3 { 1 } else { ncell.min(1 << 10) };
+        self.cell_width = self.length / self.ncell as f64;
+        self.head = vec![NONE; self.ncell.pow(D as u32)];
+        self.strategy = strategy;
+        let n = self.body.len();
+        for i in 0..n {
+            let c = self.cell_of(&self.body[i].x);
+            self.body[i].cell = c as u32;
+        }
+        if strategy == Strategy::NeighbourLists {
+            self.centre = self.body.iter().map(|b| b.x).collect();
+            self.neighbours = vec![[NONE; MAX_NEIGHBOURS]; n];
+            self.n_neighbours = vec![0; n];
+        } else {
+            self.centre = Vec::new();
+            self.neighbours = Vec::new();
+            self.n_neighbours = Vec::new();
+        }
+        // Sorts and links the cells; then the lists and every prediction.
+        self.resort();
+        if strategy == Strategy::NeighbourLists {
+            for i in 0..n {
+                if !self.gather_neighbours(i, true) {
+                    return self.setup(Strategy::Cells);
+                }
+            }
+        }
+        self.predict_all();
+    }
+
+    /// Adds to `i`'s list every particle whose centre lies within reach of
+    /// `i`'s centre (scanning the `3^D` list cells), and `i` to theirs: one
+    /// distance decides both sides, so lists stay symmetric. With
+    /// `only_higher`, only partners of higher index (to build all lists
+    /// once). False when a list is full.
+    fn gather_neighbours(&mut self, i: usize, only_higher: bool) -> bool {
+        let reach = self.sigma_max * (1.0 + SHELL);
+        let reach2 = reach * reach;
+        let ci = self.centre[i];
+        let coords = self.cell_coords(self.body[i].cell as usize);
+        let (ncell, length) = (self.ncell, self.length);
+        let mut axis = [[(0usize, 0.0f64); 3]; D];
+        let mut stride = 1;
+        for k in 0..D {
+            let c = coords[k];
+            let below = if c == 0 { ((ncell - 1) * stride, -length) } else { ((c - 1) * stride, 0.0) };
+            let above = if c + 1 == ncell { (0, length) } else { ((c + 1) * stride, 0.0) };
+            axis[k] = [below, (c * stride, 0.0), above];
+            stride *= ncell;
+        }
+        let (zs, nz) = match axis.get(2) {
+            Some(z) => (*z, 3),
+            None => ([(0, 0.0); 3], 1),
+        };
+        for &(cz, sz) in &zs[..nz] {
+            for &(cy, sy) in &axis[1] {
+                for &(cx, sx) in &axis[0] {
+                    let mut xs = ci;
+                    xs[0] -= sx;
+                    xs[1] -= sy;
+                    if D == 3 {
+                        xs[D - 1] -= sz;
+                    }
+                    let mut j = self.head[cx + cy + cz];
+                    while j != NONE {
+                        let ju = j as usize;
+                        j = self.body[ju].next;
+                        if ju == i || (only_higher && ju < i) || (self.centre[ju] - xs).norm_squared() >= reach2 {
+                            continue;
+                        }
+                        let ni = self.n_neighbours[i] as usize;
+                        let nj = self.n_neighbours[ju] as usize;
+                        if ni == MAX_NEIGHBOURS || nj == MAX_NEIGHBOURS {
+                            return false;
+                        }
+                        self.neighbours[i][ni] = ju as u32;
+                        self.n_neighbours[i] += 1;
+                        self.neighbours[ju][nj] = i as u32;
+                        self.n_neighbours[ju] += 1;
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    /// `i` has left its shell: a new centre where it is, a new list, and
+    /// its events anew.
+    fn rebuild_list(&mut self, i: usize, t: f64) {
+        self.counters.crossings += 1;
+        self.advance_particle(i, t);
+        self.body[i].x = self.pbox.wrap(self.body[i].x);
+        // Leave the lists of the old neighbours.
+        for k in 0..self.n_neighbours[i] as usize {
+            let j = self.neighbours[i][k] as usize;
+            let nj = self.n_neighbours[j] as usize;
+            if let Some(pos) = self.neighbours[j][..nj].iter().position(|&m| m as usize == i) {
+                self.neighbours[j][pos] = self.neighbours[j][nj - 1];
+                self.n_neighbours[j] -= 1;
+            }
+        }
+        self.remove(i);
+        let c = self.cell_of(&self.body[i].x);
+        self.insert(i, c);
+        self.centre[i] = self.body[i].x;
+        self.n_neighbours[i] = 0;
+        if !self.gather_neighbours(i, false) {
+            return self.setup(Strategy::Cells);
+        }
+        self.repredict(i);
+    }
+
+    /// Time when `i` reaches the edge of its shell, `|x − centre| = σ SHELL/2`
+    /// (from its clock).
+    fn shell_exit(&self, i: usize) -> f64 {
+        let b = &self.body[i];
+        let d = b.x - self.centre[i];
+        let half = 0.5 * SHELL * self.sigma_max;
+        let (bb, v2) = (d.dot(&b.v), b.v.norm_squared());
+        if v2 == 0.0 {
+            return f64::INFINITY;
+        }
+        let disc = (bb * bb - v2 * (d.norm_squared() - half * half)).max(0.0);
+        b.t + ((disc.sqrt() - bb) / v2).max(0.0)
+    }
+
+    /// [`Self::scan`] with lists: the list members, collisions before the
+    /// shell exit only.
+    fn scan_list(&mut self, i: usize) {
+        let now = self.time;
+        let xi = self.position_at(i, now);
+        let vi = self.body[i].v;
+        let sigma = self.sigma_at(now);
+        let (half, length) = (0.5 * self.length, self.length);
+        // Only collisions before the shell exit count.
+        let exit = Pending { time: self.cross_time[i], partner: NONE, stamp: 0 };
+        let (mut first, mut second) = (exit, exit);
+        for &j in &self.neighbours[i][..self.n_neighbours[i] as usize] {
+            let bj = &self.body[j as usize];
+            let mut r12 = bj.x + bj.v * (now - bj.t) - xi;
+            for k in 0..D {
+                if r12[k] > half {
+                    r12[k] -= length;
+                } else if r12[k] < -half {
+                    r12[k] += length;
+                }
+            }
+            let v12 = bj.v - vi;
+            rank(&mut first, &mut second, now + pair_time_or_inf(&r12, &v12, sigma), j, &self.stamp);
+        }
+        self.pending[i] = first;
+        self.runner_up[i] = second;
     }
 
     pub fn config(&self) -> EdConfig {
@@ -331,9 +547,14 @@ impl<const D: usize> EdEngine<D> {
         for (k, &old) in order.iter().enumerate() {
             new_of[old as usize] = k as u32;
         }
-        for p in &mut self.pending {
+        for p in self.pending.iter_mut().chain(self.runner_up.iter_mut()) {
             if p.partner != NONE {
                 p.partner = new_of[p.partner as usize];
+            }
+        }
+        for (list, &m) in self.neighbours.iter_mut().zip(&self.n_neighbours) {
+            for j in &mut list[..m as usize] {
+                *j = new_of[*j as usize];
             }
         }
         drop(new_of);
@@ -341,11 +562,17 @@ impl<const D: usize> EdEngine<D> {
         permute(&mut self.body, &order, &mut done);
         permute(&mut self.stamp, &order, &mut done);
         permute(&mut self.pending, &order, &mut done);
+        permute(&mut self.runner_up, &order, &mut done);
         permute(&mut self.cross_time, &order, &mut done);
         permute(&mut self.cross_dir, &order, &mut done);
         permute(&mut self.last_collision, &order, &mut done);
         permute(&mut self.rapid, &order, &mut done);
         permute(&mut self.id, &order, &mut done);
+        if self.strategy == Strategy::NeighbourLists {
+            permute(&mut self.centre, &order, &mut done);
+            permute(&mut self.neighbours, &order, &mut done);
+            permute(&mut self.n_neighbours, &order, &mut done);
+        }
         self.head.fill(NONE);
         // Backwards, so that each cell's list runs in increasing index.
         for i in (0..n).rev() {
@@ -391,6 +618,7 @@ impl<const D: usize> EdEngine<D> {
     fn predict_all(&mut self) {
         let n = self.body.len();
         self.pending.fill(NO_EVENT);
+        self.runner_up.fill(NO_EVENT);
         for i in 0..n {
             self.cross_time[i] = self.crossing(i);
             self.scan(i, None);
@@ -408,6 +636,9 @@ impl<const D: usize> EdEngine<D> {
 
     /// Time and direction of the next cell crossing of `i` (from its clock).
     fn crossing(&mut self, i: usize) -> f64 {
+        if self.strategy == Strategy::NeighbourLists {
+            return self.shell_exit(i);
+        }
         if self.ncell == 1 {
             return f64::INFINITY;
         }
@@ -437,6 +668,9 @@ impl<const D: usize> EdEngine<D> {
     /// after a crossing), from the current time; keeps the best in `i`'s
     /// slot and tells the partner if it beats the partner's own.
     fn scan(&mut self, i: usize, entered: Option<usize>) {
+        if self.strategy == Strategy::NeighbourLists {
+            return self.scan_list(i);
+        }
         if self.ncell == 1 {
             return self.scan_box(i);
         }
@@ -466,13 +700,12 @@ impl<const D: usize> EdEngine<D> {
             }
             stride *= ncell;
         }
-        let mut best = self.pending[i].time;
-        let mut partner = NONE;
-        let (body, head) = (&self.body, &self.head);
+        let (mut first, mut second) = (self.pending[i], self.runner_up[i]);
+        let (body, head, stamp) = (&self.body, &self.head, &self.stamp);
         let mut visit = |c: usize, xs: Vector<D>| {
             let mut j = head[c];
             while j != NONE {
-                let ju = j as usize;
+                let (j0, ju) = (j, j as usize);
                 let bj = &body[ju];
                 j = bj.next;
                 if ju == i {
@@ -480,9 +713,10 @@ impl<const D: usize> EdEngine<D> {
                 }
                 let r12 = bj.x + bj.v * (now - bj.t) - xs;
                 let v12 = bj.v - vi;
-                if let Some(dt) = pair_time_within(&r12, &v12, sigma, growth, best - now) {
-                    best = now + dt;
-                    partner = ju as u32;
+                if growth == 0.0 {
+                    rank(&mut first, &mut second, now + pair_time_or_inf(&r12, &v12, sigma), j0, stamp);
+                } else if let Some(dt) = pair_time_within(&r12, &v12, sigma, growth, second.time - now) {
+                    rank(&mut first, &mut second, now + dt, j0, stamp);
                 }
             }
         };
@@ -505,7 +739,8 @@ impl<const D: usize> EdEngine<D> {
                 }
             }
         }
-        self.offer(i, best, partner);
+        self.pending[i] = first;
+        self.runner_up[i] = second;
     }
 
     /// [`Self::scan`] for a box that is one cell: every particle, at the
@@ -515,8 +750,7 @@ impl<const D: usize> EdEngine<D> {
         let xi = self.position_at(i, now);
         let vi = self.body[i].v;
         let sigma = self.sigma_at(now);
-        let mut best = self.pending[i].time;
-        let mut partner = NONE;
+        let (mut first, mut second) = (self.pending[i], self.runner_up[i]);
         let (half, length) = (0.5 * self.length, self.length);
         let single_image = self.images.len() == 1;
         let mut j = self.head[0];
@@ -537,41 +771,27 @@ impl<const D: usize> EdEngine<D> {
             }
             let v12 = bj.v - vi;
             if single_image {
-                if let Some(dt) = pair_time_within(&r12, &v12, sigma, self.growth, best - now) {
-                    best = now + dt;
-                    partner = ju as u32;
+                if let Some(dt) = pair_time_within(&r12, &v12, sigma, self.growth, second.time - now) {
+                    rank(&mut first, &mut second, now + dt, ju as u32, &self.stamp);
                 }
             } else {
-                for shift in &self.images {
-                    if let Some(dt) = pair_time(&(r12 + shift), &v12, sigma, self.growth) {
-                        if now + dt < best {
-                            best = now + dt;
-                            partner = ju as u32;
-                        }
-                    }
-                }
+                // A pair may touch at two images; keep its earliest only.
+                let t = self
+                    .images
+                    .iter()
+                    .filter_map(|shift| pair_time(&(r12 + shift), &v12, sigma, self.growth))
+                    .fold(f64::INFINITY, f64::min);
+                rank(&mut first, &mut second, now + t, ju as u32, &self.stamp);
             }
         }
-        self.offer(i, best, partner);
-    }
-
-    /// Keeps `i`'s best collision found by a scan, and tells the partner if
-    /// it beats the partner's own.
-    #[inline(always)]
-    fn offer(&mut self, i: usize, best: f64, partner: u32) {
-        if partner != NONE {
-            let p = partner as usize;
-            self.pending[i] = Pending { time: best, partner, stamp: self.stamp[p] };
-            if best < self.pending[p].time {
-                self.pending[p] = Pending { time: best, partner: i as u32, stamp: self.stamp[i] };
-                self.schedule(p);
-            }
-        }
+        self.pending[i] = first;
+        self.runner_up[i] = second;
     }
 
     /// Forgets `i`'s collision prediction and finds its next events anew.
     fn repredict(&mut self, i: usize) {
         self.pending[i] = NO_EVENT;
+        self.runner_up[i] = NO_EVENT;
         self.advance_particle(i, self.time);
         self.cross_time[i] = self.crossing(i);
         self.scan(i, None);
@@ -589,13 +809,23 @@ impl<const D: usize> EdEngine<D> {
         let ev = self.pending[i];
         if self.cross_time[i] <= ev.time {
             self.time = t;
-            self.cell_crossing(i, t);
+            match self.strategy {
+                Strategy::Cells => self.cell_crossing(i, t),
+                Strategy::NeighbourLists => self.rebuild_list(i, t),
+            }
             return Ok(true);
         }
         let j = ev.partner as usize;
         if ev.stamp != self.stamp[j] {
             self.counters.stale += 1;
-            self.repredict(i);
+            let next = self.runner_up[i];
+            if next.partner != NONE && next.stamp == self.stamp[next.partner as usize] {
+                self.pending[i] = next;
+                self.runner_up[i] = NO_EVENT;
+                self.schedule(i);
+            } else {
+                self.repredict(i);
+            }
             return Ok(true);
         }
         self.time = t;
@@ -790,6 +1020,23 @@ fn permute<T: Copy>(v: &mut [T], order: &[u32], done: &mut [bool]) {
             }
             v[k] = v[from];
             k = from;
+        }
+    }
+}
+
+/// Keeps the two earliest collisions of a scan. The partner is not told: if
+/// the pair's time comes first, this particle's event carries the
+/// collision; if the partner collides before, its stamp makes the event
+/// stale. (Telling it costs a queue update and one more stale event.)
+#[inline(always)]
+fn rank(first: &mut Pending, second: &mut Pending, t: f64, j: u32, stamp: &[u32]) {
+    if t < second.time {
+        let p = Pending { time: t, partner: j, stamp: stamp[j as usize] };
+        if t < first.time {
+            *second = *first;
+            *first = p;
+        } else {
+            *second = p;
         }
     }
 }

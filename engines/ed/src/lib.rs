@@ -9,4 +9,4 @@ pub mod engine;
 pub mod init;
 pub mod queue;
 
-pub use engine::{EdConfig, EdCounters, EdEngine};
+pub use engine::{EdConfig, EdCounters, EdEngine, Strategy};
