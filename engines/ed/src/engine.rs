@@ -1,6 +1,9 @@
-//! The event-driven engine: hard spheres in a periodic box, cell lists with
-//! cell-crossing events, one pending event per particle kept in an event
-//! calendar, lazy invalidation by collision counters, particle-local clocks.
+//! The event-driven engine: hard spheres in a periodic box; partners found
+//! either in cells with cell-crossing events (dilute gases) or in
+//! neighbour lists with a shell (dense gases, see [`Strategy`]); one pending
+//! event per particle (and a runner-up) kept in an event calendar, lazy
+//! invalidation by collision counters, particle-local clocks, particles
+//! re-sorted in space now and then (the caller's order is kept outside).
 
 use crate::collision::{collide, pair_time, pair_time_or_inf, pair_time_within, CollisionOutcome};
 use crate::queue::Calendar;
@@ -27,7 +30,8 @@ const SHELL: f64 = 0.5;
 /// Capacity of one neighbour list; a denser packing than ever fits (about
 /// 20 at random close packing) switches the run back to cells.
 const MAX_NEIGHBOURS: usize = 32;
-/// From this volume fraction on, neighbour lists beat cells (measured).
+/// From this volume fraction on, neighbour lists beat cells (measured in
+/// 3D: cells about 1.3× faster at ν = 0.25, lists about 1.8× at ν = 0.5).
 const LISTS_FROM_VOLUME_FRACTION: f64 = 0.35;
 
 /// How the engine finds the possible partners of a particle.
@@ -83,7 +87,7 @@ pub struct EdCounters {
     pub collisions: u64,
     /// Collisions made elastic by the TC rule.
     pub tc_elastic: u64,
-    /// Cell crossings.
+    /// Cell crossings (cells) or neighbour-list rebuilds (lists).
     pub crossings: u64,
     /// Events found outdated when they came due.
     pub stale: u64,
