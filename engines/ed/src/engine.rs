@@ -1,9 +1,12 @@
-//! The event-driven engine: hard spheres in a periodic box, cell lists with
-//! cell-crossing events, one pending event per particle kept in a tournament
-//! tree, lazy invalidation by collision counters, particle-local clocks.
+//! The event-driven engine: hard spheres in a periodic box; partners found
+//! either in cells with cell-crossing events (dilute gases) or in
+//! neighbour lists with a shell (dense gases, see [`Strategy`]); one pending
+//! event per particle (and a runner-up) kept in an event calendar, lazy
+//! invalidation by collision counters, particle-local clocks, particles
+//! re-sorted in space now and then (the caller's order is kept outside).
 
-use crate::collision::{collide, pair_time, pair_time_within, CollisionOutcome};
-use crate::queue::Tournament;
+use crate::collision::{collide, pair_time, pair_time_or_inf, pair_time_within, CollisionOutcome};
+use crate::queue::Calendar;
 use hardsoft_core::{Checkpoint, CheckpointError, Dec, Enc, Engine, EngineError, PeriodicBox, State, Target, Vector};
 
 /// No partner: the pending event is a cell crossing (or nothing).
@@ -16,14 +19,56 @@ const NONE: u32 = u32::MAX;
 const RAPID_LIMIT: u32 = 1000;
 const RAPID_FRACTION: f64 = 1e-10;
 
-/// One particle's delayed state: position `x` at its own time `t`, velocity `v`.
+/// Re-sort the particles in space after this many collisions per particle,
+/// so that neighbours stay close in memory as the gas diffuses.
+const RESORT_COLLISIONS_PER_PARTICLE: u64 = 8;
+
+/// Shell of the neighbour lists, in diameters: a list holds every particle
+/// whose list centre lies within `σ (1 + SHELL)`, and is rebuilt when its
+/// particle has moved `σ SHELL / 2` from its centre (EDMD's "Single" scheme).
+const SHELL: f64 = 0.5;
+/// Capacity of one neighbour list; a denser packing than ever fits (about
+/// 20 at random close packing) switches the run back to cells.
+const MAX_NEIGHBOURS: usize = 32;
+/// From this volume fraction on, neighbour lists beat cells (measured in
+/// 3D: cells about 1.3× faster at ν = 0.25, lists about 1.8× at ν = 0.5).
+const LISTS_FROM_VOLUME_FRACTION: f64 = 0.35;
+
+/// How the engine finds the possible partners of a particle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Strategy {
+    /// Cells of width ≥ σ with cell-crossing events; scans `3^D` cells.
+    Cells,
+    /// Per-particle neighbour lists with a shell, rebuilt from cells of
+    /// width ≥ σ(1 + SHELL) when the particle leaves its shell; scans only
+    /// the list. Cheaper in dense gases, where particles rarely leave it.
+    NeighbourLists,
+}
+
+/// One particle's delayed state: position `x` at its own time `t`, velocity
+/// `v`, and its cell and the next particle in that cell. In 3D this fills
+/// exactly one cache line, so a neighbour check or a step along a cell's
+/// list reads one line.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Body<const D: usize> {
     x: Vector<D>,
     v: Vector<D>,
     t: f64,
+    next: u32,
+    cell: u32,
 }
+
+/// A particle's best predicted collision: time, partner, and the partner's
+/// collision count (low 32 bits) when it was predicted.
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    time: f64,
+    partner: u32,
+    stamp: u32,
+}
+
+const NO_EVENT: Pending = Pending { time: f64::INFINITY, partner: NONE, stamp: 0 };
 
 /// Parameters of the collision rule.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -42,7 +87,7 @@ pub struct EdCounters {
     pub collisions: u64,
     /// Collisions made elastic by the TC rule.
     pub tc_elastic: u64,
-    /// Cell crossings.
+    /// Cell crossings (cells) or neighbour-list rebuilds (lists).
     pub crossings: u64,
     /// Events found outdated when they came due.
     pub stale: u64,
@@ -59,39 +104,45 @@ pub struct EdEngine<const D: usize> {
     growth: f64,
     t_ref: f64,
 
-    // Per particle, struct of arrays.
-    /// Position, velocity and own clock together: a neighbour check reads
-    /// one cache line.
+    // Per particle, struct of arrays, in the engine's own order (particles
+    // are re-sorted in space now and then); `id` maps back to the caller's.
     body: Vec<Body<D>>,
-    /// Collisions of this particle; also the validity stamp of predictions.
-    count: Vec<u64>,
-    /// Time of the last collision (TC model, collapse detection).
-    last_collision: Vec<f64>,
-    rapid: Vec<u32>,
-    cell: Vec<u32>,
-    /// Best predicted collision: time, partner, partner's count then.
-    coll_time: Vec<f64>,
-    coll_partner: Vec<u32>,
-    coll_stamp: Vec<u64>,
+    /// Collisions of this particle (wrapping): the validity stamp of
+    /// predictions.
+    stamp: Vec<u32>,
+    pending: Vec<Pending>,
+    /// The second-best collision of the same scan: when the best goes
+    /// stale and this partner has not collided since, it is the next event
+    /// without a new scan (every pair with a partner that did collide was
+    /// seen by that partner's own scan).
+    runner_up: Vec<Pending>,
     /// Next cell crossing: time and direction (`2·axis + (1 if +)`).
     cross_time: Vec<f64>,
     cross_dir: Vec<u8>,
+    /// Time of the last collision (TC model, collapse detection).
+    last_collision: Vec<f64>,
+    rapid: Vec<u32>,
+    id: Vec<u32>,
+    /// Collisions per particle in the caller's order.
+    count: Vec<u64>,
+    next_resort: u64,
 
-    // Cells: doubly linked lists.
+    strategy: Strategy,
+    sigma_max: f64,
+    /// Neighbour lists (empty with cells): centre, members, count.
+    centre: Vec<Vector<D>>,
+    neighbours: Vec<[u32; MAX_NEIGHBOURS]>,
+    n_neighbours: Vec<u8>,
+
+    // Cells: singly linked lists through `Body::next`.
     ncell: usize,
     cell_width: f64,
     head: Vec<u32>,
-    next: Vec<u32>,
-    prev: Vec<u32>,
-    /// Neighbour cells as digits 0, 1, 2 (offset −1, 0, +1) per axis: all
-    /// `3^D`, and per crossing direction the slab that comes into reach.
-    stencil: Vec<[u8; D]>,
-    slabs: Vec<Vec<[u8; D]>>,
-    /// Image shifts checked per pair: only the minimum image unless the box
-    /// is narrower than two diameters.
+    /// Image shifts checked per pair in a one-cell box (all `3^D`; empty
+    /// otherwise, where each neighbour cell lies at one image).
     images: Vec<Vector<D>>,
 
-    queue: Tournament,
+    queue: Calendar,
     time: f64,
     counters: EdCounters,
     /// Collisional virial `Σ r_ij · Δp_j` over all collisions (pressure).
@@ -123,15 +174,6 @@ impl<const D: usize> EdEngine<D> {
         if length <= sigma_max {
             return Err(EngineError::Config(format!("box length {length} must exceed the diameter {sigma_max}")));
         }
-        let ncell = (length / sigma_max).floor() as usize;
-        // The neighbour cells reach 2 cell widths; only below L/2 is that
-        // the minimum image, so that a pair coming into reach is found by a
-        // crossing event through the image it will collide through. With 3
-        // cells (3σ ≤ L < 4σ) it is not: a pair could switch images without
-        // any event and collide unseen (measured: overlaps up to 0.87σ in
-        // 10^5 collisions at N = 3–5, ν = 0.05). Such boxes use one cell.
-        let ncell = if ncell < 4 { 1 } else { ncell.min(1 << 10) };
-        let ncells = ncell.pow(D as u32);
         let mut e = Self {
             pbox: state.pbox,
             length,
@@ -144,63 +186,249 @@ impl<const D: usize> EdEngine<D> {
                 .positions
                 .iter()
                 .zip(&state.velocities)
-                .map(|(x, v)| Body { x: state.pbox.wrap(*x), v: *v, t: state.time })
+                .map(|(x, v)| Body { x: state.pbox.wrap(*x), v: *v, t: state.time, next: NONE, cell: 0 })
                 .collect(),
-            count: vec![0; n],
-            last_collision: vec![f64::NEG_INFINITY; n],
-            rapid: vec![0; n],
-            cell: vec![0; n],
-            coll_time: vec![f64::INFINITY; n],
-            coll_partner: vec![NONE; n],
-            coll_stamp: vec![0; n],
+            stamp: vec![0; n],
+            pending: vec![NO_EVENT; n],
+            runner_up: vec![NO_EVENT; n],
             cross_time: vec![f64::INFINITY; n],
             cross_dir: vec![0; n],
-            ncell,
-            cell_width: length / ncell as f64,
-            head: vec![NONE; ncells],
-            next: vec![NONE; n],
-            prev: vec![NONE; n],
-            stencil: Vec::new(),
-            slabs: Vec::new(),
+            last_collision: vec![f64::NEG_INFINITY; n],
+            rapid: vec![0; n],
+            id: (0..n as u32).collect(),
+            count: vec![0; n],
+            next_resort: 0,
+            strategy: Strategy::Cells,
+            sigma_max,
+            centre: Vec::new(),
+            neighbours: Vec::new(),
+            n_neighbours: Vec::new(),
+            // The cells are sized and filled by `setup`.
+            ncell: 1,
+            cell_width: length,
+            head: Vec::new(),
             images: Vec::new(),
-            queue: Tournament::new(n),
+            queue: Calendar::new(n),
             time: state.time,
             counters: EdCounters::default(),
             virial: 0.0,
             rapid_dt: 0.0,
         };
-        e.derive_geometry();
-        for i in 0..n {
-            let c = e.cell_of(&e.body[i].x);
-            e.cell[i] = c as u32;
-            e.insert(i, c);
-        }
         e.update_rapid_dt();
-        e.predict_all();
+        let nu = n as f64 * hardsoft_core::geometry::particle_volume(D, state.diameter) / state.pbox.volume(D);
+        let lists = growth == 0.0 && nu >= LISTS_FROM_VOLUME_FRACTION;
+        e.setup(if lists { Strategy::NeighbourLists } else { Strategy::Cells });
         Ok(e)
     }
 
-    /// The stencils and image shifts, which follow from `ncell` and `length`.
-    fn derive_geometry(&mut self) {
-        let (ncell, length) = (self.ncell, self.length);
-        let digits = |o: &[isize; D]| -> [u8; D] { std::array::from_fn(|k| (o[k] + 1) as u8) };
-        self.stencil = hardsoft_core::state::neighbour_offsets::<D>(ncell).iter().map(digits).collect();
-        self.slabs = (0..2 * D)
-            .map(|dir| {
-                let (axis, digit) = (dir / 2, if dir % 2 == 1 { 2 } else { 0 });
-                self.stencil.iter().copied().filter(|d| d[axis] == digit).collect()
-            })
-            .collect();
-        // One cell: every pair is checked at all 3^D images, and particles
-        // are rescanned as they move (see `crossing`).
-        self.images = if ncell == 1 {
-            hardsoft_core::state::neighbour_offsets::<D>(3)
-                .into_iter()
-                .map(|o| Vector::<D>::from_fn(|k, _| o[k] as f64 * length))
-                .collect()
+    /// The partner search in use.
+    pub fn strategy(&self) -> Strategy {
+        self.strategy
+    }
+
+    /// Switches the partner search (for benchmarks; the engine chooses by
+    /// density). Lists need a box of at least three list cells per side and
+    /// constant diameters; otherwise cells stay.
+    pub fn set_strategy(&mut self, strategy: Strategy) {
+        self.setup(strategy);
+    }
+
+    /// Brings every particle to now inside the box, sizes and fills the
+    /// cells for `strategy`, builds the lists, sorts, and predicts anew.
+    fn setup(&mut self, strategy: Strategy) {
+        let t = self.time;
+        for b in &mut self.body {
+            b.x += b.v * (t - b.t);
+            b.t = t;
+            b.x = self.pbox.wrap(b.x);
+        }
+        let reach = self.sigma_max * (1.0 + SHELL);
+        // Lists: a pair of list members, each within σ SHELL/2 of its
+        // centre, lies within σ (1 + 2 SHELL) at the image its list was
+        // built through; `scan_list` takes the minimum image, which is that
+        // image (and the one the pair collides through) only while this is
+        // below L/2. The list cells see each member at its one image when
+        // there are at least three per side (their reach ≤ one width). With
+        // SHELL < 1 the second implies the first; both are kept explicit.
+        let lists_fit = (self.length / reach).floor() >= 3.0
+            && self.length > 2.0 * self.sigma_max * (1.0 + 2.0 * SHELL)
+            && self.growth == 0.0;
+        let strategy = if lists_fit { strategy } else { Strategy::Cells };
+        let width = if strategy == Strategy::Cells { self.sigma_max } else { reach };
+        let ncell = (self.length / width).floor() as usize;
+        // Cells (of width ≥ σ): the neighbour cells reach 2 widths; only
+        // below L/2 does that stay within the minimum image, so that a pair
+        // coming into reach is found by a crossing event through the image
+        // it will collide through. With 3 cells (3σ ≤ L < 4σ) it does not:
+        // a pair could switch images without any event and collide unseen
+        // (measured: overlaps up to 0.87σ in 10^5 collisions at N = 3–5,
+        // ν = 0.05). Such boxes use one cell.
+        self.ncell = if ncell < 4 { 1 } else { ncell.min(1 << 10) };
+        self.cell_width = self.length / self.ncell as f64;
+        self.head = vec![NONE; self.ncell.pow(D as u32)];
+        self.images = self.one_cell_images();
+        self.strategy = strategy;
+        let n = self.body.len();
+        for i in 0..n {
+            let c = self.cell_of(&self.body[i].x);
+            self.body[i].cell = c as u32;
+        }
+        if strategy == Strategy::NeighbourLists {
+            self.centre = self.body.iter().map(|b| b.x).collect();
+            self.neighbours = vec![[NONE; MAX_NEIGHBOURS]; n];
+            self.n_neighbours = vec![0; n];
         } else {
-            vec![Vector::<D>::zeros()]
+            self.centre = Vec::new();
+            self.neighbours = Vec::new();
+            self.n_neighbours = Vec::new();
+        }
+        // Sorts and links the cells; then the lists and every prediction.
+        self.resort();
+        if strategy == Strategy::NeighbourLists {
+            for i in 0..n {
+                if !self.gather_neighbours(i, true) {
+                    return self.setup(Strategy::Cells);
+                }
+            }
+        }
+        self.predict_all();
+    }
+
+    /// The `3^D` image shifts of a one-cell box (see `scan_box`); none with
+    /// more cells.
+    fn one_cell_images(&self) -> Vec<Vector<D>> {
+        if self.ncell > 1 {
+            return Vec::new();
+        }
+        let length = self.length;
+        hardsoft_core::state::neighbour_offsets::<D>(3)
+            .into_iter()
+            .map(|o| Vector::<D>::from_fn(|k, _| o[k] as f64 * length))
+            .collect()
+    }
+
+    /// Adds to `i`'s list every particle whose centre lies within reach of
+    /// `i`'s centre (scanning the `3^D` list cells), and `i` to theirs: one
+    /// distance decides both sides, so lists stay symmetric. With
+    /// `only_higher`, only partners of higher index (to build all lists
+    /// once). False when a list is full.
+    fn gather_neighbours(&mut self, i: usize, only_higher: bool) -> bool {
+        let reach = self.sigma_max * (1.0 + SHELL);
+        let reach2 = reach * reach;
+        let ci = self.centre[i];
+        let coords = self.cell_coords(self.body[i].cell as usize);
+        let (ncell, length) = (self.ncell, self.length);
+        let mut axis = [[(0usize, 0.0f64); 3]; D];
+        let mut stride = 1;
+        for k in 0..D {
+            let c = coords[k];
+            let below = if c == 0 { ((ncell - 1) * stride, -length) } else { ((c - 1) * stride, 0.0) };
+            let above = if c + 1 == ncell { (0, length) } else { ((c + 1) * stride, 0.0) };
+            axis[k] = [below, (c * stride, 0.0), above];
+            stride *= ncell;
+        }
+        let (zs, nz) = match axis.get(2) {
+            Some(z) => (*z, 3),
+            None => ([(0, 0.0); 3], 1),
         };
+        for &(cz, sz) in &zs[..nz] {
+            for &(cy, sy) in &axis[1] {
+                for &(cx, sx) in &axis[0] {
+                    let mut xs = ci;
+                    xs[0] -= sx;
+                    xs[1] -= sy;
+                    if D == 3 {
+                        xs[D - 1] -= sz;
+                    }
+                    let mut j = self.head[cx + cy + cz];
+                    while j != NONE {
+                        let ju = j as usize;
+                        j = self.body[ju].next;
+                        if ju == i || (only_higher && ju < i) || (self.centre[ju] - xs).norm_squared() >= reach2 {
+                            continue;
+                        }
+                        let ni = self.n_neighbours[i] as usize;
+                        let nj = self.n_neighbours[ju] as usize;
+                        if ni == MAX_NEIGHBOURS || nj == MAX_NEIGHBOURS {
+                            return false;
+                        }
+                        self.neighbours[i][ni] = ju as u32;
+                        self.n_neighbours[i] += 1;
+                        self.neighbours[ju][nj] = i as u32;
+                        self.n_neighbours[ju] += 1;
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    /// `i` has left its shell: a new centre where it is, a new list, and
+    /// its events anew.
+    fn rebuild_list(&mut self, i: usize, t: f64) {
+        self.counters.crossings += 1;
+        self.advance_particle(i, t);
+        self.body[i].x = self.pbox.wrap(self.body[i].x);
+        // Leave the lists of the old neighbours.
+        for k in 0..self.n_neighbours[i] as usize {
+            let j = self.neighbours[i][k] as usize;
+            let nj = self.n_neighbours[j] as usize;
+            if let Some(pos) = self.neighbours[j][..nj].iter().position(|&m| m as usize == i) {
+                self.neighbours[j][pos] = self.neighbours[j][nj - 1];
+                self.n_neighbours[j] -= 1;
+            }
+        }
+        self.remove(i);
+        let c = self.cell_of(&self.body[i].x);
+        self.insert(i, c);
+        self.centre[i] = self.body[i].x;
+        self.n_neighbours[i] = 0;
+        if !self.gather_neighbours(i, false) {
+            return self.setup(Strategy::Cells);
+        }
+        self.repredict(i);
+    }
+
+    /// Time when `i` reaches the edge of its shell, `|x − centre| = σ SHELL/2`
+    /// (from its clock).
+    fn shell_exit(&self, i: usize) -> f64 {
+        let b = &self.body[i];
+        let d = b.x - self.centre[i];
+        let half = 0.5 * SHELL * self.sigma_max;
+        let (bb, v2) = (d.dot(&b.v), b.v.norm_squared());
+        if v2 == 0.0 {
+            return f64::INFINITY;
+        }
+        let disc = (bb * bb - v2 * (d.norm_squared() - half * half)).max(0.0);
+        b.t + ((disc.sqrt() - bb) / v2).max(0.0)
+    }
+
+    /// [`Self::scan`] with lists: the list members, collisions before the
+    /// shell exit only.
+    fn scan_list(&mut self, i: usize) {
+        let now = self.time;
+        let xi = self.position_at(i, now);
+        let vi = self.body[i].v;
+        let sigma = self.sigma_at(now);
+        let (half, length) = (0.5 * self.length, self.length);
+        // Only collisions before the shell exit count.
+        let exit = Pending { time: self.cross_time[i], partner: NONE, stamp: 0 };
+        let (mut first, mut second) = (exit, exit);
+        for &j in &self.neighbours[i][..self.n_neighbours[i] as usize] {
+            let bj = &self.body[j as usize];
+            let mut r12 = bj.x + bj.v * (now - bj.t) - xi;
+            for k in 0..D {
+                if r12[k] > half {
+                    r12[k] -= length;
+                } else if r12[k] < -half {
+                    r12[k] += length;
+                }
+            }
+            let v12 = bj.v - vi;
+            rank(&mut first, &mut second, now + pair_time_or_inf(&r12, &v12, sigma), j, &self.stamp);
+        }
+        self.pending[i] = first;
+        self.runner_up[i] = second;
     }
 
     pub fn config(&self) -> EdConfig {
@@ -217,9 +445,19 @@ impl<const D: usize> EdEngine<D> {
         self.virial
     }
 
-    /// Time of each particle's last collision (−∞ if none).
-    pub fn last_collision_times(&self) -> &[f64] {
-        &self.last_collision
+    /// Time of each particle's last collision (−∞ if none), in the order of
+    /// the initial state.
+    pub fn last_collision_times(&self) -> Vec<f64> {
+        self.by_id(|i| self.last_collision[i])
+    }
+
+    /// A per-particle quantity in the caller's particle order.
+    fn by_id<T: Copy>(&self, f: impl Fn(usize) -> T) -> Vec<T> {
+        let mut out: Vec<T> = (0..self.id.len()).map(&f).collect();
+        for (i, &id) in self.id.iter().enumerate() {
+            out[id as usize] = f(i);
+        }
+        out
     }
 
     /// Contact diameter now.
@@ -280,25 +518,91 @@ impl<const D: usize> EdEngine<D> {
     }
 
     fn insert(&mut self, i: usize, c: usize) {
-        let h = self.head[c];
-        self.next[i] = h;
-        self.prev[i] = NONE;
-        if h != NONE {
-            self.prev[h as usize] = i as u32;
-        }
+        self.body[i].next = self.head[c];
+        self.body[i].cell = c as u32;
         self.head[c] = i as u32;
     }
 
-    fn remove(&mut self, i: usize, c: usize) {
-        let (p, n) = (self.prev[i], self.next[i]);
-        if p != NONE {
-            self.next[p as usize] = n;
-        } else {
-            self.head[c] = n;
+    /// Unlinks `i` from its cell: cells hold about one particle, so walking
+    /// the list is cheaper than keeping back links.
+    fn remove(&mut self, i: usize) {
+        let c = self.body[i].cell as usize;
+        let after = self.body[i].next;
+        let mut p = self.head[c];
+        if p as usize == i {
+            self.head[c] = after;
+            return;
         }
-        if n != NONE {
-            self.prev[n as usize] = p;
+        loop {
+            let n = self.body[p as usize].next;
+            if n as usize == i {
+                self.body[p as usize].next = after;
+                return;
+            }
+            p = n;
         }
+    }
+
+    /// Renumbers the particles in the Morton order of their cells (and by
+    /// old index within a cell: deterministic), relinks the cells and
+    /// rebuilds the queue. Predictions move with their particles.
+    fn resort(&mut self) {
+        let n = self.body.len();
+        let morton = |c: [usize; D]| -> u64 {
+            let mut key = 0u64;
+            for bit in 0..10 {
+                for (k, ck) in c.iter().enumerate() {
+                    key |= (((ck >> bit) & 1) as u64) << (D * bit + k);
+                }
+            }
+            key
+        };
+        // Key and old index in one word (Morton code ≤ 30 bits): one sort
+        // of plain integers, ties impossible.
+        let mut keys: Vec<u64> =
+            (0..n).map(|i| (morton(self.cell_coords(self.body[i].cell as usize)) << 32) | i as u64).collect();
+        keys.sort_unstable();
+        let order: Vec<u32> = keys.iter().map(|&k| k as u32).collect();
+        drop(keys);
+        // New index of each old one, for the partners.
+        let mut new_of = vec![0u32; n];
+        for (k, &old) in order.iter().enumerate() {
+            new_of[old as usize] = k as u32;
+        }
+        for p in self.pending.iter_mut().chain(self.runner_up.iter_mut()) {
+            if p.partner != NONE {
+                p.partner = new_of[p.partner as usize];
+            }
+        }
+        for (list, &m) in self.neighbours.iter_mut().zip(&self.n_neighbours) {
+            for j in &mut list[..m as usize] {
+                *j = new_of[*j as usize];
+            }
+        }
+        drop(new_of);
+        let mut done = vec![false; n];
+        permute(&mut self.body, &order, &mut done);
+        permute(&mut self.stamp, &order, &mut done);
+        permute(&mut self.pending, &order, &mut done);
+        permute(&mut self.runner_up, &order, &mut done);
+        permute(&mut self.cross_time, &order, &mut done);
+        permute(&mut self.cross_dir, &order, &mut done);
+        permute(&mut self.last_collision, &order, &mut done);
+        permute(&mut self.rapid, &order, &mut done);
+        permute(&mut self.id, &order, &mut done);
+        if self.strategy == Strategy::NeighbourLists {
+            permute(&mut self.centre, &order, &mut done);
+            permute(&mut self.neighbours, &order, &mut done);
+            permute(&mut self.n_neighbours, &order, &mut done);
+        }
+        self.head.fill(NONE);
+        // Backwards, so that each cell's list runs in increasing index.
+        for i in (0..n).rev() {
+            let c = self.body[i].cell as usize;
+            self.insert(i, c);
+        }
+        self.queue.rebuild(self.time, |i| self.pending[i].time.min(self.cross_time[i]));
+        self.next_resort = self.counters.collisions + RESORT_COLLISIONS_PER_PARTICLE * n as u64 / 2;
     }
 
     /// Moves particle `i` along its straight path to time `t`.
@@ -335,25 +639,28 @@ impl<const D: usize> EdEngine<D> {
 
     fn predict_all(&mut self) {
         let n = self.body.len();
-        for i in 0..n {
-            self.coll_time[i] = f64::INFINITY;
-            self.coll_partner[i] = NONE;
-        }
+        self.pending.fill(NO_EVENT);
+        self.runner_up.fill(NO_EVENT);
         for i in 0..n {
             self.cross_time[i] = self.crossing(i);
             self.scan(i, None);
             self.schedule(i);
         }
+        // Bucket width from the new event times.
+        self.queue.rebuild(self.time, |i| self.pending[i].time.min(self.cross_time[i]));
     }
 
     #[inline(always)]
     fn schedule(&mut self, i: usize) {
-        let t = self.coll_time[i].min(self.cross_time[i]);
+        let t = self.pending[i].time.min(self.cross_time[i]);
         self.queue.update(i, t);
     }
 
     /// Time and direction of the next cell crossing of `i` (from its clock).
     fn crossing(&mut self, i: usize) -> f64 {
+        if self.strategy == Strategy::NeighbourLists {
+            return self.shell_exit(i);
+        }
         if self.ncell == 1 {
             // One cell: the scan covers the 3^D nearest images only, so a
             // particle is rescanned each time it has moved L/4 along an
@@ -366,7 +673,7 @@ impl<const D: usize> EdEngine<D> {
             let vmax = (0..D).map(|k| v[k].abs()).fold(0.0, f64::max);
             return if vmax > 0.0 { self.body[i].t + 0.25 * self.length / vmax } else { f64::INFINITY };
         }
-        let coords = self.cell_coords(self.cell[i] as usize);
+        let coords = self.cell_coords(self.body[i].cell as usize);
         let (x, v) = (self.body[i].x, self.body[i].v);
         let mut best = f64::INFINITY;
         let mut dir = 0u8;
@@ -392,89 +699,123 @@ impl<const D: usize> EdEngine<D> {
     /// after a crossing), from the current time; keeps the best in `i`'s
     /// slot and tells the partner if it beats the partner's own.
     fn scan(&mut self, i: usize, entered: Option<usize>) {
+        if self.strategy == Strategy::NeighbourLists {
+            return self.scan_list(i);
+        }
+        if self.ncell == 1 {
+            return self.scan_box(i);
+        }
         let now = self.time;
         let xi = self.position_at(i, now);
         let vi = self.body[i].v;
         let sigma = self.sigma_at(now);
-        let coords = self.cell_coords(self.cell[i] as usize);
-        let mut best = self.coll_time[i];
-        let mut partner = NONE;
-        let (ncell, half, length) = (self.ncell, 0.5 * self.length, self.length);
-        let single_image = self.images.len() == 1;
-        // Cell index contribution of digit m along axis k, periodic wrap
-        // done once here instead of per neighbour cell.
-        let mut part = [[0usize; 3]; D];
+        let growth = self.growth;
+        let coords = self.cell_coords(self.body[i].cell as usize);
+        let (ncell, length) = (self.ncell, self.length);
+        // Per axis the neighbour cells' index contributions and the image
+        // shift of each (−L, 0, +L): with at least three cells per side each
+        // neighbour cell lies at one image, so no minimum-image test per pair.
+        let mut axis = [[(0usize, 0.0f64); 3]; D];
+        let mut width = [3usize; D];
         let mut stride = 1;
         for k in 0..D {
             let c = coords[k];
-            let below = if c == 0 { ncell - 1 } else { c - 1 };
-            let above = if c + 1 == ncell { 0 } else { c + 1 };
-            part[k] = [below * stride, c * stride, above * stride];
+            let below = if c == 0 { ((ncell - 1) * stride, -length) } else { ((c - 1) * stride, 0.0) };
+            let above = if c + 1 == ncell { (0, length) } else { ((c + 1) * stride, 0.0) };
+            axis[k] = [below, (c * stride, 0.0), above];
+            if let Some(dir) = entered {
+                if dir / 2 == k {
+                    axis[k][0] = if dir % 2 == 1 { above } else { below };
+                    width[k] = 1;
+                }
+            }
             stride *= ncell;
         }
-        let cells = match entered {
-            None => &self.stencil,
-            Some(dir) => &self.slabs[dir],
-        };
-        for d in cells {
-            let mut c = 0usize;
-            for k in 0..D {
-                c += part[k][d[k] as usize];
-            }
-            let mut j = self.head[c];
+        let (mut first, mut second) = (self.pending[i], self.runner_up[i]);
+        let (body, head, stamp) = (&self.body, &self.head, &self.stamp);
+        let mut visit = |c: usize, xs: Vector<D>| {
+            let mut j = head[c];
             while j != NONE {
-                let ju = j as usize;
-                j = self.next[ju];
+                let (j0, ju) = (j, j as usize);
+                let bj = &body[ju];
+                j = bj.next;
                 if ju == i {
                     continue;
                 }
-                // Minimum image: neighbour cells lie within one box length.
-                let bj = &self.body[ju];
-                let mut r12 = bj.x + bj.v * (now - bj.t) - xi;
-                for k in 0..D {
-                    if r12[k] > half {
-                        r12[k] -= length;
-                    } else if r12[k] < -half {
-                        r12[k] += length;
-                    }
-                }
+                let r12 = bj.x + bj.v * (now - bj.t) - xs;
                 let v12 = bj.v - vi;
-                let horizon = best - now;
-                if single_image {
-                    if let Some(dt) = pair_time_within(&r12, &v12, sigma, self.growth, horizon) {
-                        best = now + dt;
-                        partner = ju as u32;
+                if growth == 0.0 {
+                    rank(&mut first, &mut second, now + pair_time_or_inf(&r12, &v12, sigma), j0, stamp);
+                } else if let Some(dt) = pair_time_within(&r12, &v12, sigma, growth, second.time - now) {
+                    rank(&mut first, &mut second, now + dt, j0, stamp);
+                }
+            }
+        };
+        // Own position shifted to each neighbour cell's image; in 2D the
+        // third axis is a single layer.
+        let (zs, nz) = match axis.get(2) {
+            Some(z) => (*z, width[2]),
+            None => ([(0, 0.0); 3], 1),
+        };
+        for &(cz, sz) in &zs[..nz] {
+            for &(cy, sy) in &axis[1][..width[1]] {
+                for &(cx, sx) in &axis[0][..width[0]] {
+                    let mut xs = xi;
+                    xs[0] -= sx;
+                    xs[1] -= sy;
+                    if D == 3 {
+                        xs[D - 1] -= sz;
                     }
-                } else {
-                    for shift in &self.images {
-                        if let Some(dt) = pair_time(&(r12 + shift), &v12, sigma, self.growth) {
-                            if now + dt < best {
-                                best = now + dt;
-                                partner = ju as u32;
-                            }
-                        }
-                    }
+                    visit(cx + cy + cz, xs);
                 }
             }
         }
-        if partner != NONE {
-            let p = partner as usize;
-            self.coll_time[i] = best;
-            self.coll_partner[i] = partner;
-            self.coll_stamp[i] = self.count[p];
-            if best < self.coll_time[p] {
-                self.coll_time[p] = best;
-                self.coll_partner[p] = i as u32;
-                self.coll_stamp[p] = self.count[i];
-                self.schedule(p);
+        self.pending[i] = first;
+        self.runner_up[i] = second;
+    }
+
+    /// [`Self::scan`] for a box that is one cell: every particle, at the
+    /// `3^D` images around the minimum image (see `crossing`).
+    fn scan_box(&mut self, i: usize) {
+        let now = self.time;
+        let xi = self.position_at(i, now);
+        let vi = self.body[i].v;
+        let sigma = self.sigma_at(now);
+        let (mut first, mut second) = (self.pending[i], self.runner_up[i]);
+        let (half, length) = (0.5 * self.length, self.length);
+        let mut j = self.head[0];
+        while j != NONE {
+            let ju = j as usize;
+            let bj = &self.body[ju];
+            j = bj.next;
+            if ju == i {
+                continue;
             }
+            let mut r12 = bj.x + bj.v * (now - bj.t) - xi;
+            for k in 0..D {
+                if r12[k] > half {
+                    r12[k] -= length;
+                } else if r12[k] < -half {
+                    r12[k] += length;
+                }
+            }
+            let v12 = bj.v - vi;
+            // A pair may touch at two images; keep its earliest only.
+            let t = self
+                .images
+                .iter()
+                .filter_map(|shift| pair_time(&(r12 + shift), &v12, sigma, self.growth))
+                .fold(f64::INFINITY, f64::min);
+            rank(&mut first, &mut second, now + t, ju as u32, &self.stamp);
         }
+        self.pending[i] = first;
+        self.runner_up[i] = second;
     }
 
     /// Forgets `i`'s collision prediction and finds its next events anew.
     fn repredict(&mut self, i: usize) {
-        self.coll_time[i] = f64::INFINITY;
-        self.coll_partner[i] = NONE;
+        self.pending[i] = NO_EVENT;
+        self.runner_up[i] = NO_EVENT;
         self.advance_particle(i, self.time);
         self.cross_time[i] = self.crossing(i);
         self.scan(i, None);
@@ -488,19 +829,34 @@ impl<const D: usize> EdEngine<D> {
         if t > t_max {
             return Ok(false);
         }
-        if self.cross_time[i] <= self.coll_time[i] {
+        self.queue.taken();
+        let ev = self.pending[i];
+        if self.cross_time[i] <= ev.time {
             self.time = t;
-            self.cell_crossing(i, t);
+            match self.strategy {
+                Strategy::Cells => self.cell_crossing(i, t),
+                Strategy::NeighbourLists => self.rebuild_list(i, t),
+            }
             return Ok(true);
         }
-        let j = self.coll_partner[i] as usize;
-        if self.coll_stamp[i] != self.count[j] {
+        let j = ev.partner as usize;
+        if ev.stamp != self.stamp[j] {
             self.counters.stale += 1;
-            self.repredict(i);
+            let next = self.runner_up[i];
+            if next.partner != NONE && next.stamp == self.stamp[next.partner as usize] {
+                self.pending[i] = next;
+                self.runner_up[i] = NO_EVENT;
+                self.schedule(i);
+            } else {
+                self.repredict(i);
+            }
             return Ok(true);
         }
         self.time = t;
         self.binary_collision(i, j, t)?;
+        if self.counters.collisions >= self.next_resort {
+            self.resort();
+        }
         Ok(true)
     }
 
@@ -508,17 +864,14 @@ impl<const D: usize> EdEngine<D> {
         self.counters.crossings += 1;
         self.advance_particle(i, t);
         if self.ncell == 1 {
-            // A rescan event of a one-cell box (see `crossing`).
+            // A rescan event of a one-cell box (see `crossing`): a full
+            // scan, which finds every event the last one did.
             self.body[i].x = self.pbox.wrap(self.body[i].x);
-            self.cross_time[i] = self.crossing(i);
-            self.scan(i, None);
-            self.schedule(i);
-            return;
+            return self.repredict(i);
         }
         let dir = self.cross_dir[i] as usize;
         let (axis, up) = (dir / 2, dir % 2 == 1);
-        let mut coords = self.cell_coords(self.cell[i] as usize);
-        let old = self.cell[i] as usize;
+        let mut coords = self.cell_coords(self.body[i].cell as usize);
         // Put the particle exactly on the boundary it crosses; wrap at the box.
         if up {
             if coords[axis] + 1 == self.ncell {
@@ -537,9 +890,8 @@ impl<const D: usize> EdEngine<D> {
             coords[axis] -= 1;
         }
         let new = self.cell_index(&coords);
-        self.remove(i, old);
+        self.remove(i);
         self.insert(i, new);
-        self.cell[i] = new as u32;
         self.cross_time[i] = self.crossing(i);
         self.scan(i, Some(dir));
         self.schedule(i);
@@ -569,7 +921,8 @@ impl<const D: usize> EdEngine<D> {
                 self.rapid[p] = 0;
             }
             self.last_collision[p] = t;
-            self.count[p] += 1;
+            self.stamp[p] = self.stamp[p].wrapping_add(1);
+            self.count[self.id[p] as usize] += 1;
         }
         if self.rapid[i] >= RAPID_LIMIT || self.rapid[j] >= RAPID_LIMIT {
             return Err(self.collapse_error(i, j, t));
@@ -590,16 +943,18 @@ impl<const D: usize> EdEngine<D> {
         let involved: Vec<String> = (0..self.rapid.len())
             .filter(|&p| self.rapid[p] >= RAPID_LIMIT / 2)
             .take(12)
-            .map(|p| p.to_string())
+            .map(|p| self.id[p].to_string())
             .collect();
         let free = self.rapid_dt / RAPID_FRACTION;
         EngineError::InelasticCollapse {
             time: t,
             detail: format!(
-                "particles {i} and {j} (and {} in all: {}) collided {RAPID_LIMIT} times in a row, each within {:.1e} of \
+                "particles {} and {} (and {} in all: {}) collided {RAPID_LIMIT} times in a row, each within {:.1e} of \
                  the previous (the free time is about {:.3e}); without the TC model the inelastic hard-sphere gas \
                  collapses at restitution {}. Switch the TC model on, e.g. `[ed] contact_time = {:.1e}` \
                  (about 1e-4 of the free time), or raise the restitution",
+                self.id[i],
+                self.id[j],
                 involved.len(),
                 involved.join(" "),
                 self.rapid_dt,
@@ -610,7 +965,8 @@ impl<const D: usize> EdEngine<D> {
         }
     }
 
-    /// Runs until the `c`-th binary collision has happened (not beyond).
+    /// Runs until the `c`-th binary collision has happened (not beyond),
+    /// at most `budget` events; true once it has.
     fn run_to_collisions(&mut self, c: u64, budget: u64) -> Result<bool, EngineError> {
         for _ in 0..budget {
             if self.counters.collisions >= c {
@@ -683,51 +1039,68 @@ impl<const D: usize> Engine<D> for EdEngine<D> {
             diameter: self.sigma_at(t),
             mass: self.mass,
             time: t,
-            positions: (0..self.body.len()).map(|i| self.pbox.wrap(self.position_at(i, t))).collect(),
-            velocities: self.body.iter().map(|b| b.v).collect(),
+            positions: self.by_id(|i| self.pbox.wrap(self.position_at(i, t))),
+            velocities: self.by_id(|i| self.body[i].v),
             meta: Vec::new(),
         }
     }
 }
 
 impl<const D: usize> Checkpoint for EdEngine<D> {
-    /// Every field as it is, the calendar and the cell lists' order
-    /// included (both decide which of two equal times is taken first).
+    /// Every field that decides a future event as it is: the calendar, the
+    /// order of the cell lists and the particle order (ties and round-off
+    /// follow them), the list members; only the image shifts are derived.
     fn save(&self, e: &mut Enc) {
         e.str("ed");
         e.usize(D);
-        for x in [self.length, self.mass, self.config.restitution, self.config.contact_time] {
+        let c = &self.config;
+        for x in [self.length, self.mass, c.restitution, c.contact_time, self.sigma_ref, self.growth, self.t_ref] {
             e.f64(x);
         }
-        for x in [self.sigma_ref, self.growth, self.t_ref, self.cell_width, self.time, self.virial, self.rapid_dt] {
+        for x in [self.sigma_max, self.cell_width, self.time, self.virial, self.rapid_dt] {
             e.f64(x);
         }
         e.usize(self.ncell);
+        e.u8(match self.strategy {
+            Strategy::Cells => 0,
+            Strategy::NeighbourLists => 1,
+        });
         let c = self.counters;
-        for x in [c.collisions, c.tc_elastic, c.crossings, c.stale] {
+        for x in [c.collisions, c.tc_elastic, c.crossings, c.stale, self.next_resort] {
             e.u64(x);
         }
         e.seq(&self.body, |e, b| {
             e.vector(&b.x);
             e.vector(&b.v);
             e.f64(b.t);
+            e.u32(b.next);
+            e.u32(b.cell);
         });
-        e.u64s(&self.count);
-        e.f64s(&self.last_collision);
-        e.u32s(&self.rapid);
-        e.u32s(&self.cell);
-        e.f64s(&self.coll_time);
-        e.u32s(&self.coll_partner);
-        e.u64s(&self.coll_stamp);
+        e.u32s(&self.stamp);
+        for events in [&self.pending, &self.runner_up] {
+            e.seq(events, |e, p| {
+                e.f64(p.time);
+                e.u32(p.partner);
+                e.u32(p.stamp);
+            });
+        }
         e.f64s(&self.cross_time);
         e.bytes(&self.cross_dir);
+        e.f64s(&self.last_collision);
+        e.u32s(&self.rapid);
+        e.u32s(&self.id);
+        e.u64s(&self.count);
+        e.vectors(&self.centre);
+        // The members only: a list's slots past its count are never read.
+        let lists: Vec<&[u32]> =
+            self.neighbours.iter().zip(&self.n_neighbours).map(|(l, &m)| &l[..m as usize]).collect();
+        e.seq(&lists, |e, l| e.u32s(l));
         e.u32s(&self.head);
-        e.u32s(&self.next);
-        e.u32s(&self.prev);
         self.queue.save(e);
     }
 
     fn load(d: &mut Dec) -> Result<Self, CheckpointError> {
+        let invalid = |what: String| CheckpointError::Invalid(format!("ED snapshot: {what}"));
         let tag = d.string()?;
         if tag != "ed" {
             return Err(CheckpointError::Invalid(format!("a snapshot of the `{tag}` engine, read as ED")));
@@ -737,11 +1110,76 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             return Err(CheckpointError::Invalid(format!("an ED engine of dimension {dim}, read as {D}")));
         }
         let (length, mass, restitution, contact_time) = (d.f64()?, d.f64()?, d.f64()?, d.f64()?);
-        let (sigma_ref, growth, t_ref, cell_width) = (d.f64()?, d.f64()?, d.f64()?, d.f64()?);
-        let (time, virial, rapid_dt) = (d.f64()?, d.f64()?, d.f64()?);
+        let (sigma_ref, growth, t_ref) = (d.f64()?, d.f64()?, d.f64()?);
+        let (sigma_max, cell_width, time, virial, rapid_dt) = (d.f64()?, d.f64()?, d.f64()?, d.f64()?, d.f64()?);
         let ncell = d.usize()?;
+        let strategy = match d.u8()? {
+            0 => Strategy::Cells,
+            1 => Strategy::NeighbourLists,
+            s => return Err(invalid(format!("partner search {s}"))),
+        };
         let counters = EdCounters { collisions: d.u64()?, tc_elastic: d.u64()?, crossings: d.u64()?, stale: d.u64()? };
-        let body = d.seq(8 * (2 * D + 1), |d| Ok(Body { x: d.vector()?, v: d.vector()?, t: d.f64()? }))?;
+        let next_resort = d.u64()?;
+        let body = d.seq(8 * (2 * D + 1) + 8, |d| {
+            Ok(Body { x: d.vector()?, v: d.vector()?, t: d.f64()?, next: d.u32()?, cell: d.u32()? })
+        })?;
+        let stamp = d.u32s()?;
+        let mut events = || d.seq(16, |d| Ok(Pending { time: d.f64()?, partner: d.u32()?, stamp: d.u32()? }));
+        let (pending, runner_up) = (events()?, events()?);
+        let (cross_time, cross_dir) = (d.f64s()?, d.bytes()?.to_vec());
+        let (last_collision, rapid, id, count) = (d.f64s()?, d.u32s()?, d.u32s()?, d.u64s()?);
+        let centre = d.vectors()?;
+        let lists = d.seq(8, |d| d.u32s())?;
+        let head = d.u32s()?;
+
+        let n = body.len();
+        if n < 2 {
+            return Err(invalid(format!("{n} particles")));
+        }
+        let lengths = [
+            ("stamps", stamp.len()),
+            ("pending events", pending.len()),
+            ("runner-up events", runner_up.len()),
+            ("crossing times", cross_time.len()),
+            ("crossing directions", cross_dir.len()),
+            ("last collision times", last_collision.len()),
+            ("rapid counts", rapid.len()),
+            ("ids", id.len()),
+            ("collision counts", count.len()),
+        ];
+        if let Some((what, len)) = lengths.iter().find(|(_, len)| *len != n) {
+            return Err(invalid(format!("{len} {what} for {n} particles")));
+        }
+        let with_lists = strategy == Strategy::NeighbourLists;
+        let list_len = if with_lists { n } else { 0 };
+        if centre.len() != list_len || lists.len() != list_len {
+            return Err(invalid(format!(
+                "{} list centres and {} lists for {n} particles with {strategy:?}",
+                centre.len(),
+                lists.len()
+            )));
+        }
+        let ncells = u32::try_from(ncell).ok().and_then(|c| c.checked_pow(D as u32)).map(|c| c as usize);
+        if ncell == 0 || ncells != Some(head.len()) {
+            return Err(invalid(format!("{} cell heads for {ncell}^{D} cells", head.len())));
+        }
+        // Indices out of range would panic later; refuse them here.
+        let particle = |j: u32| j == NONE || (j as usize) < n;
+        let mut seen = vec![false; n];
+        let ids_ok = id.iter().all(|&k| (k as usize) < n && !std::mem::replace(&mut seen[k as usize], true));
+        if !(ids_ok
+            && body.iter().all(|b| particle(b.next) && (b.cell as usize) < head.len())
+            && head.iter().all(|&j| particle(j))
+            && pending.iter().chain(&runner_up).all(|p| particle(p.partner))
+            && cross_dir.iter().all(|&dir| (dir as usize) < 2 * D)
+            && lists.iter().all(|l| l.len() <= MAX_NEIGHBOURS && l.iter().all(|&j| (j as usize) < n)))
+        {
+            return Err(invalid("a particle, cell or direction index out of range".into()));
+        }
+        let mut neighbours = vec![[NONE; MAX_NEIGHBOURS]; list_len];
+        for (slot, l) in neighbours.iter_mut().zip(&lists) {
+            slot[..l.len()].copy_from_slice(l);
+        }
         let mut e = Self {
             pbox: PeriodicBox { length },
             length,
@@ -751,48 +1189,72 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             growth,
             t_ref,
             body,
-            count: d.u64s()?,
-            last_collision: d.f64s()?,
-            rapid: d.u32s()?,
-            cell: d.u32s()?,
-            coll_time: d.f64s()?,
-            coll_partner: d.u32s()?,
-            coll_stamp: d.u64s()?,
-            cross_time: d.f64s()?,
-            cross_dir: d.bytes()?.to_vec(),
+            stamp,
+            pending,
+            runner_up,
+            cross_time,
+            cross_dir,
+            last_collision,
+            rapid,
+            id,
+            count,
+            next_resort,
+            strategy,
+            sigma_max,
+            centre,
+            neighbours,
+            n_neighbours: lists.iter().map(|l| l.len() as u8).collect(),
             ncell,
             cell_width,
-            head: d.u32s()?,
-            next: d.u32s()?,
-            prev: d.u32s()?,
-            stencil: Vec::new(),
-            slabs: Vec::new(),
+            head,
             images: Vec::new(),
-            queue: Tournament::load(d)?,
+            queue: Calendar::load(d, n)?,
             time,
             counters,
             virial,
             rapid_dt,
         };
-        let n = e.body.len();
-        let per_particle = [
-            e.count.len(),
-            e.last_collision.len(),
-            e.rapid.len(),
-            e.cell.len(),
-            e.coll_time.len(),
-            e.coll_partner.len(),
-            e.coll_stamp.len(),
-            e.cross_time.len(),
-            e.cross_dir.len(),
-            e.next.len(),
-            e.prev.len(),
-        ];
-        let ncells = u32::try_from(ncell).ok().and_then(|c| c.checked_pow(D as u32)).map(|c| c as usize);
-        if n < 2 || per_particle.iter().any(|&l| l != n) || ncells != Some(e.head.len()) || e.queue.min().0 >= n {
-            return Err(CheckpointError::Invalid(format!("ED arrays do not fit {n} particles in {ncell}^{D} cells")));
-        }
-        e.derive_geometry();
+        e.images = e.one_cell_images();
         Ok(e)
+    }
+}
+
+/// Applies `order` (new position k takes old element `order[k]`) in place,
+/// cycle by cycle: no second copy of the array.
+fn permute<T: Copy>(v: &mut [T], order: &[u32], done: &mut [bool]) {
+    done.fill(false);
+    for start in 0..v.len() {
+        if done[start] {
+            continue;
+        }
+        let first = v[start];
+        let mut k = start;
+        loop {
+            done[k] = true;
+            let from = order[k] as usize;
+            if from == start {
+                v[k] = first;
+                break;
+            }
+            v[k] = v[from];
+            k = from;
+        }
+    }
+}
+
+/// Keeps the two earliest collisions of a scan. The partner is not told: if
+/// the pair's time comes first, this particle's event carries the
+/// collision; if the partner collides before, its stamp makes the event
+/// stale. (Telling it costs a queue update and one more stale event.)
+#[inline(always)]
+fn rank(first: &mut Pending, second: &mut Pending, t: f64, j: u32, stamp: &[u32]) {
+    if t < second.time {
+        let p = Pending { time: t, partner: j, stamp: stamp[j as usize] };
+        if t < first.time {
+            *second = *first;
+            *first = p;
+        } else {
+            *second = p;
+        }
     }
 }

@@ -5,7 +5,7 @@
 
 use hardsoft_core::lattice::lattice_start;
 use hardsoft_core::{theory, Checkpoint, Dec, Enc, Engine, Target};
-use hardsoft_ed::{EdConfig, EdEngine};
+use hardsoft_ed::{EdConfig, EdEngine, Strategy};
 
 fn snapshot<E: Checkpoint>(e: &E) -> Vec<u8> {
     e.sealed()
@@ -61,8 +61,18 @@ fn a_resumed_2d_gas_takes_the_same_events() {
 
 #[test]
 fn a_resumed_one_cell_box_takes_the_same_events() {
-    // Fewer than three cells per side: the rescan events of a one-cell box.
+    // Fewer than four cells per side: the rescan events of a one-cell box.
     check::<3>(8, 0.1, EdConfig { restitution: 0.9, contact_time: 0.01 }, 200.0);
+}
+
+#[test]
+fn a_resumed_dense_gas_with_neighbour_lists_takes_the_same_events() {
+    // Lists, their rebuilds and the re-sorting (every 4 collisions per
+    // particle) all fall between stops.
+    let state = lattice_start::<3>(1000, 0.45, 9);
+    let config = EdConfig { restitution: 0.9, contact_time: 0.0 };
+    assert_eq!(EdEngine::<3>::new(&state, config).unwrap().strategy(), Strategy::NeighbourLists);
+    check::<3>(1000, 0.45, config, 20.0);
 }
 
 #[test]

@@ -67,7 +67,7 @@ fn inelastic_collapse_is_caught_and_tc_prevents_it() {
     assert!(ed.counters().tc_elastic > 0);
 }
 
-/// Boxes of fewer than three cells per side use one cell and all 3^D
+/// Boxes of fewer than four cells per side use one cell and all 3^D
 /// images; particles must be rescanned as they move, else a collision with
 /// a farther image is missed and the run never ends (found by the stress
 /// suite: N = 2 at ν = 0.2 and N = 8 at ν = 0.25 hung). 10^5 elastic
