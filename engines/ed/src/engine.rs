@@ -864,8 +864,10 @@ impl<const D: usize> EdEngine<D> {
         self.counters.crossings += 1;
         self.advance_particle(i, t);
         if self.ncell == 1 {
-            // A rescan event of a one-cell box (see `crossing`): a full
-            // scan, which finds every event the last one did.
+            // A rescan event of a one-cell box (see `crossing`): predicted
+            // anew, as the latest scan of either partner before a collision
+            // always finds it (and keeping the old events would only list
+            // them twice).
             self.body[i].x = self.pbox.wrap(self.body[i].x);
             return self.repredict(i);
         }
