@@ -213,6 +213,30 @@ snapshots = [1, 50]
 snapshot_zoom = [0.5, 0.0, 0.5]
 "#;
 
+/// A replicated cluster run gets the saturation section: every replica's
+/// exponents over the last decade, and their mean against the seed's laws.
+#[test]
+fn replicated_cluster_runs_are_measured_replica_by_replica() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene =
+        CLUSTERS.replace("seed = 2\n", "seed = 2\nreplicas = 4\n").replace("particles = 2500", "particles = 900");
+    std::fs::write(dir.path().join("sat.toml"), scene).unwrap();
+    let run = hardsoft(dir.path(), &["run", "sat.toml", "--out", "run", "--quiet"]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let out = hardsoft(dir.path(), &["report", "run", "--quiet"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let html = std::fs::read_to_string(dir.path().join("run/report.html")).unwrap();
+    for s in ["Saturation regime over replicas (run)", "E exponent", "f_c exponent", "the seed's -2"] {
+        assert!(html.contains(s), "`{s}` missing from report.html");
+    }
+    // One row per replica, numbered 0 … 3.
+    for k in 0..4 {
+        assert!(html.contains(&format!("<tr><td>{k}</td><td>-")), "no row for replica {k}");
+    }
+    let (w, h, distinct) = decode_png(&dir.path().join("run/plots/growth-saturation-run.png"));
+    assert!(w >= 300 && h >= 300 && distinct >= 3, "{w}×{h}, {distinct} colours");
+}
+
 #[test]
 fn cluster_growth_report_has_figs_1_3_4_5_and_the_regime_table() {
     let dir = tempfile::tempdir().unwrap();

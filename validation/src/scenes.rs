@@ -18,6 +18,8 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("fig1-r0.95", include_str!("../../reference/scenes/fig1-r0.95.toml")),
     ("fig1-r0.9", include_str!("../../reference/scenes/fig1-r0.9.toml")),
     ("fig1-r0.8", include_str!("../../reference/scenes/fig1-r0.8.toml")),
+    // The saturation regime over replicas, in a smaller box.
+    ("fig1-saturation", include_str!("../../reference/scenes/fig1-saturation.toml")),
     ("fig2-left", include_str!("../../reference/scenes/fig2-left.toml")),
     ("fig2-right", include_str!("../../reference/scenes/fig2-right.toml")),
 ];

@@ -22,6 +22,11 @@ const CROSSOVER: f64 = 3.1622776601683795;
 const SATURATION_FRACTION: f64 = 0.8;
 /// The plateau of `m_x` is its mean over the last half decade of τ.
 const LATE_WINDOW: f64 = 3.1622776601683795;
+/// The saturation regime over replicas is fitted over the last decade of τ.
+const SATURATION_WINDOW: f64 = 10.0;
+/// From this many replicas on, a run's saturation regime is measured
+/// replica by replica (the spread over replicas is the uncertainty).
+const ENSEMBLE_REPLICAS: usize = 4;
 
 /// A least-squares power law `E ∝ τ^slope` over `[lo, hi]`.
 #[derive(Clone, Debug, PartialEq)]
@@ -179,20 +184,24 @@ fn fmt_fit(f: &Option<PowerFit>) -> (String, String) {
 /// The sections, when at least one of `runs` computed clusters (2D ED).
 pub fn sections(runs: &[&RunData], plots: &Path, findings: &mut Vec<String>) -> anyhow::Result<Vec<Section>> {
     let mut set: Vec<Run> = Vec::new();
+    let mut ensembles = Vec::new();
     for d in runs {
         let Some(case) = d.cases.first() else { continue };
         let Some(ed) = case.engine("ed") else { continue };
-        let path = case.dir.join("clusters.csv");
+        let path = case.dir.join(crate::clusters::CLUSTERS_FILE);
         let clusters = if path.is_file() { Some(Csv::read(&path)?) } else { None };
         if clusters.is_none() {
             continue;
         }
+        // Replicated runs are measured replica by replica; the figures of
+        // the seed are of single runs.
+        if ed.replicas.len() >= ENSEMBLE_REPLICAS {
+            ensembles.push(*d);
+            continue;
+        }
         let te = d.scene.enskog_time0();
         let ks: Vec<usize> = ed.rows().collect();
-        let fc = (1..ed.tau.len().min(ed.fc.len()))
-            .filter(|&k| ed.fc[k].is_finite() && ed.tau[k - 1] > 0.0 && ed.tau[k] > ed.tau[k - 1])
-            .map(|k| ((ed.tau[k - 1] * ed.tau[k]).sqrt(), ed.fc[k] * te))
-            .collect();
+        let fc = fc_points(&ed.tau, &ed.fc, te);
         set.push(Run {
             data: d,
             tau: ks.iter().map(|&k| ed.tau[k]).collect(),
@@ -201,8 +210,12 @@ pub fn sections(runs: &[&RunData], plots: &Path, findings: &mut Vec<String>) -> 
             clusters,
         });
     }
+    let mut tail = Vec::new();
+    for d in ensembles {
+        tail.extend(ensemble_section(d, plots, findings)?);
+    }
     if set.is_empty() {
-        return Ok(Vec::new());
+        return Ok(tail);
     }
     set.sort_by(|a, b| b.data.scene.restitution.total_cmp(&a.data.scene.restitution));
     let label = |r: &Run| format!("r = {}", r.data.scene.restitution);
@@ -239,9 +252,13 @@ pub fn sections(runs: &[&RunData], plots: &Path, findings: &mut Vec<String>) -> 
     let mut s = Section::new("Cluster growth: energy and collision frequency (Fig. 1)");
     s.figure(
         stem,
-        "E(τ) (top) with Eq. (4) and a τ^−1 line, and the collision frequency per particle in units of 1/t_E(0) \
+        format!(
+            "E(τ) (top) with Eq. (4) and a τ^−1 line, and the collision frequency per particle in units of 1/t_E(0) \
          (bottom) with Eq. (6) in the homogeneous cooling state, for each restitution (one run each, 2D, \
-         N = 99856, ν = 0.25, TC model). Collision frequencies are per sampling interval, at its geometric mean τ.",
+         N = {}, ν = {}, TC model). Collision frequencies are per sampling interval, at its geometric mean τ.",
+            sizes(&set, |r| r.data.scene.particles as f64),
+            sizes(&set, |r| r.data.scene.volume_fraction),
+        ),
     );
     out.push(s);
 
@@ -416,7 +433,236 @@ pub fn sections(runs: &[&RunData], plots: &Path, findings: &mut Vec<String>) -> 
         }
     }
     out.push(s);
+    out.extend(tail);
     Ok(out)
+}
+
+/// The distinct values of `f` over the runs, for a caption.
+fn sizes(set: &[Run], f: impl Fn(&Run) -> f64) -> String {
+    let mut v: Vec<f64> = set.iter().map(f).collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")
+}
+
+/// One replica over the last decade of its run (the saturation regime once
+/// its largest cluster has reached system size).
+#[derive(Clone, Debug)]
+pub struct ReplicaSaturation {
+    pub e: PowerFit,
+    pub fc: Option<PowerFit>,
+    /// Mean and minimum of `m_x` over the window.
+    pub m_x: (f64, f64),
+}
+
+/// Fits `E ∝ τ^a` and `f_c ∝ τ^b` over `[τ_stop / SATURATION_WINDOW, τ_stop]`.
+pub fn replica_saturation(
+    tau: &[f64],
+    e: &[f64],
+    fc: &[(f64, f64)],
+    mx: (&[f64], &[f64]),
+) -> Option<ReplicaSaturation> {
+    let stop = tau.iter().copied().filter(|t| t.is_finite()).fold(0.0, f64::max);
+    let lo = stop / SATURATION_WINDOW;
+    let e_fit = power_fit(tau, e, lo, stop)?;
+    let (ft, fv): (Vec<f64>, Vec<f64>) = fc.iter().copied().unzip();
+    let fc_fit = power_fit(&ft, &fv, lo, stop);
+    let m: Vec<f64> = mx.0.iter().zip(mx.1).filter(|(t, m)| **t >= lo && m.is_finite()).map(|(_, m)| *m).collect();
+    if m.is_empty() {
+        return None;
+    }
+    let m_x = (m.iter().sum::<f64>() / m.len() as f64, m.iter().copied().fold(f64::INFINITY, f64::min));
+    Some(ReplicaSaturation { e: e_fit, fc: fc_fit, m_x })
+}
+
+/// Mean, standard error and the 95 % Student-t half-width over replicas.
+fn mean_interval(v: &[f64]) -> (f64, f64, f64) {
+    let m = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / m;
+    let se = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1.0) / m).sqrt();
+    (mean, se, se * super::t_quantile(0.975, v.len() - 1))
+}
+
+/// Pearson's correlation coefficient of the pairs.
+fn pearson(p: &[(f64, f64)]) -> f64 {
+    let n = p.len() as f64;
+    let (mx, my) = (p.iter().map(|q| q.0).sum::<f64>() / n, p.iter().map(|q| q.1).sum::<f64>() / n);
+    let sxy: f64 = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum();
+    let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
+    let syy: f64 = p.iter().map(|q| (q.1 - my).powi(2)).sum();
+    sxy / (sxx * syy).sqrt()
+}
+
+/// The collision frequency per sampling interval, at the interval's
+/// geometric-mean τ, in units of `1/t_E(0)`.
+fn fc_points(tau: &[f64], fc: &[f64], te: f64) -> Vec<(f64, f64)> {
+    (1..tau.len().min(fc.len()))
+        .filter(|&k| fc[k].is_finite() && tau[k - 1] > 0.0 && tau[k] > tau[k - 1])
+        .map(|k| ((tau[k - 1] * tau[k]).sqrt(), fc[k] * te))
+        .collect()
+}
+
+/// The saturation regime of a replicated run: each replica's exponents over
+/// the last decade, their mean with its interval, and the verdict against
+/// the seed's `E ∝ τ^−2`, `f_c ∝ τ^−1`.
+fn ensemble_section(d: &RunData, plots: &Path, findings: &mut Vec<String>) -> anyhow::Result<Option<Section>> {
+    let Some(case) = d.cases.first() else { return Ok(None) };
+    let Some(ed) = case.engine("ed") else { return Ok(None) };
+    let te = d.scene.enskog_time0();
+    let mut fits = Vec::new();
+    let mut e_panel = Panel::new("τ", "E = K/K(0)", true, true);
+    let mut m_panel = Panel::new("τ", "m_x (largest cluster / N)", true, false);
+    let mut log_e: Vec<(f64, f64, usize)> = Vec::new();
+    for (k, rep) in ed.replicas.iter().enumerate() {
+        let cl = Csv::read(&case.dir.join(format!("replicas/{k}/{}", crate::clusters::CLUSTERS_FILE)))?;
+        let (tau, e) = (rep.col("tau")?, rep.col("E")?);
+        let fc = fc_points(tau, rep.col("fc")?, te);
+        let (ct, cm) = (cl.col("tau")?, cl.col("m_x")?);
+        let c = PALETTE[5];
+        let pts: Vec<(f64, f64)> =
+            tau.iter().copied().zip(e.iter().copied()).filter(|p| p.0 > 0.0 && p.1 > 0.0).collect();
+        for (j, p) in pts.iter().enumerate() {
+            match log_e.get_mut(j) {
+                Some(a) => {
+                    a.1 += p.1.ln();
+                    a.2 += 1;
+                }
+                None => log_e.push((p.0, p.1.ln(), 1)),
+            }
+        }
+        let line = Series::line("replicas", c, pts);
+        e_panel.series.push(if k == 0 { line } else { line.unlabelled() });
+        let mline =
+            Series::line("replicas", c, ct.iter().copied().zip(cm.iter().copied()).filter(|p| p.0 > 0.0).collect());
+        m_panel.series.push(if k == 0 { mline } else { mline.unlabelled() });
+        if let Some(f) = replica_saturation(tau, e, &fc, (ct, cm)) {
+            fits.push(f);
+        }
+    }
+    let m = ed.replicas.len();
+    if fits.len() < ENSEMBLE_REPLICAS {
+        return Ok(None);
+    }
+    // The geometric mean over replicas (the arithmetic mean of E is the
+    // hottest replica's), with the seed's two laws through its value at
+    // the start of the window.
+    let geo: Vec<(f64, f64)> = log_e.iter().filter(|a| a.2 == m).map(|a| (a.0, (a.1 / m as f64).exp())).collect();
+    let (lo, hi) = (fits[0].e.lo, fits[0].e.hi);
+    if let Some(&(t0, e0)) = geo.iter().find(|p| p.0 >= lo) {
+        let grid: Vec<f64> = (0..=20).map(|k| t0 * (hi / t0).powf(k as f64 / 20.0)).collect();
+        e_panel.series.push(Series::dashed(
+            "∝ τ^−2",
+            PALETTE[1],
+            grid.iter().map(|&t| (t, e0 * (t0 / t).powi(2))).collect(),
+        ));
+        e_panel.series.push(Series::dashed("∝ τ^−1", PALETTE[2], grid.iter().map(|&t| (t, e0 * t0 / t)).collect()));
+    }
+    e_panel.series.push(Series::line("geometric mean", super::plot::BLACK_, geo));
+    let mean_cl = Csv::read(&case.dir.join(crate::clusters::CLUSTERS_FILE))?;
+    m_panel.series.push(Series::line(
+        "mean over replicas",
+        super::plot::BLACK_,
+        mean_cl.col("tau")?.iter().copied().zip(mean_cl.col("m_x")?.iter().copied()).filter(|p| p.0 > 0.0).collect(),
+    ));
+    m_panel.y_range = Some((0.0, 1.0));
+    m_panel.legend_upper_left = true;
+    e_panel.legend_upper_left = false;
+    let stem = format!("growth-saturation-{}", d.name);
+    render(&Figure::new(format!("Saturation regime, {} replicas", m), vec![e_panel, m_panel]), plots, &stem)?;
+
+    let a: Vec<f64> = fits.iter().map(|f| f.e.slope).collect();
+    let b: Vec<f64> = fits.iter().filter_map(|f| f.fc.as_ref().map(|f| f.slope)).collect();
+    let (am, ase, aw) = mean_interval(&a);
+    let mx: Vec<f64> = fits.iter().map(|f| f.m_x.0).collect();
+    let (mm, mse, _) = mean_interval(&mx);
+    let mut sorted = a.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = 0.5 * (sorted[(sorted.len() - 1) / 2] + sorted[sorted.len() / 2]);
+    let verdict = |law: f64, mean: f64, w: f64| {
+        if (mean - law).abs() <= w {
+            format!("consistent with the seed's {law}")
+        } else {
+            format!("not consistent with the seed's {law} ({:.1} half-widths away)", (mean - law).abs() / w)
+        }
+    };
+    let mut s = Section::new(format!("Saturation regime over replicas ({})", d.name));
+    s.figure(
+        &stem,
+        format!(
+            "E(τ) of each of the {m} replicas (top; 2D, N = {}, ν = {}, r = {}, TC τ_c(0) = {}) with their \
+             geometric mean and the seed's saturation law τ^−2 beside the growth law τ^−1, both through the \
+             geometric mean at τ = {}; m_x of each replica (bottom).",
+            d.scene.particles,
+            d.scene.volume_fraction,
+            d.scene.restitution,
+            case.ed_tau_c0,
+            g3(lo)
+        ),
+    );
+    s.para(format!(
+        "Each replica's exponents are fitted over the last decade of the run, τ = {}–{} (least squares of ln E \
+         and ln f_c on ln τ), where the largest cluster holds m_x = {mm:.2} ± {mse:.2} of the particles (mean over \
+         replicas and the window ± standard error): a box this small saturates early, so the run reaches deep \
+         into the saturation regime (the seed: N does not matter once it is not too small). The uncertainty of \
+         the mean exponent is the 95 % Student-t interval over the {} replicas, which are independent.",
+        g3(lo),
+        g3(hi),
+        fits.len()
+    ));
+    let rows = fits
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            vec![
+                k.to_string(),
+                format!("{:.2}", f.e.slope),
+                f.fc.as_ref().map(|f| format!("{:.2}", f.slope)).unwrap_or_else(|| "—".into()),
+                format!("{:.2}", f.m_x.0),
+                format!("{:.2}", f.m_x.1),
+            ]
+        })
+        .collect();
+    s.table(&["replica", "E exponent", "f_c exponent", "m_x mean", "m_x min"], rows);
+    let mut text = format!(
+        "r = {} (N = {}, {} replicas), τ = {}–{}: E ∝ τ^a with a = {am:.2} ± {aw:.2} (95 %; standard error \
+         {ase:.2}, median {median:.2}, replicas from {:.2} to {:.2}), {}",
+        d.scene.restitution,
+        d.scene.particles,
+        fits.len(),
+        g3(lo),
+        g3(hi),
+        sorted[0],
+        sorted[sorted.len() - 1],
+        verdict(-2.0, am, aw)
+    );
+    if b.len() >= ENSEMBLE_REPLICAS {
+        let (bm, _, bw) = mean_interval(&b);
+        text += &format!("; f_c ∝ τ^b with b = {bm:.2} ± {bw:.2}, {}", verdict(-1.0, bm, bw));
+    }
+    text += &format!("; m_x = {mm:.2} ± {mse:.2} in the window");
+    // How the exponent goes with the dominance of the largest cluster: the
+    // replicas split at the median of their window-mean m_x.
+    let mut by_m: Vec<(f64, f64)> = fits.iter().map(|f| (f.m_x.0, f.e.slope)).collect();
+    by_m.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let (low, high) = by_m.split_at(by_m.len() / 2);
+    if low.len() >= 2 && high.len() >= 2 {
+        let (hm, _, hw) = mean_interval(&high.iter().map(|p| p.1).collect::<Vec<_>>());
+        let (lm, _, lw) = mean_interval(&low.iter().map(|p| p.1).collect::<Vec<_>>());
+        text += &format!(
+            ". The replicas whose largest cluster holds more (window-mean m_x {:.2}–{:.2}) decay with a = {hm:.2} ± \
+             {hw:.2}, {}; those with less (m_x {:.2}–{:.2}), where the largest cluster breaks up and re-forms in \
+             cluster–cluster collisions, with a = {lm:.2} ± {lw:.2}; correlation of a with m_x {:+.2}",
+            high[0].0,
+            high[high.len() - 1].0,
+            verdict(-2.0, hm, hw),
+            low[0].0,
+            low[low.len() - 1].0,
+            pearson(&by_m)
+        );
+    }
+    s.para(text.clone());
+    findings.push(format!("Saturation regime (2D): {text}"));
+    Ok(Some(s))
 }
 
 #[cfg(test)]
@@ -465,6 +711,30 @@ mod tests {
         let e: Vec<f64> = tau.iter().map(|&t| haff_energy(t) * 1.01).collect();
         let g = regimes(&tau, &e, None);
         assert!(g.tau_leave.is_none() && g.growth.is_none() && g.saturation.is_none());
+    }
+
+    #[test]
+    fn a_replica_in_saturation_is_fitted_over_its_last_decade() {
+        // τ^−1 to τ = 100, τ^−2 after: only the last decade (100–1000) counts.
+        let tau: Vec<f64> = (1..=300).map(|k| 10f64.powf(k as f64 / 100.0)).collect();
+        let e: Vec<f64> = tau.iter().map(|&t| if t < 100.0 { 1.0 / t } else { 100.0 / (t * t) }).collect();
+        let fc: Vec<(f64, f64)> = tau.iter().map(|&t| (t, 0.5 / t)).collect();
+        let mx: Vec<f64> = tau.iter().map(|&t| if t < 100.0 { 0.1 } else { 0.6 }).collect();
+        let f = replica_saturation(&tau, &e, &fc, (&tau, &mx)).unwrap();
+        assert!((f.e.lo - 100.0).abs() < 1e-9 && (f.e.hi - 1000.0).abs() < 1e-9);
+        assert!((f.e.slope + 2.0).abs() < 1e-9, "{:?}", f.e);
+        assert!((f.fc.unwrap().slope + 1.0).abs() < 1e-9);
+        assert!((f.m_x.0 - 0.6).abs() < 1e-12 && f.m_x.1 == 0.6, "{:?}", f.m_x);
+    }
+
+    #[test]
+    fn the_ensemble_statistics_are_the_textbook_ones() {
+        let (m, se, w) = mean_interval(&[1.0, 2.0, 3.0, 4.0]);
+        // s² = 5/3, se = √(5/12), t(0.975, 3) = 3.182.
+        assert!((m - 2.5).abs() < 1e-12 && (se - (5.0f64 / 12.0).sqrt()).abs() < 1e-12);
+        assert!((w / se - 3.182446).abs() < 1e-5, "{}", w / se);
+        assert!((pearson(&[(1.0, 2.0), (2.0, 4.0), (3.0, 6.5)]) - 0.997949).abs() < 1e-6);
+        assert!((pearson(&[(1.0, 3.0), (2.0, 2.0), (3.0, 1.0)]) + 1.0).abs() < 1e-12);
     }
 
     #[test]

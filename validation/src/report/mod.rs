@@ -36,8 +36,9 @@ use std::time::Instant;
 /// Reports made of several scenes.
 pub const COMPOSITES: &[(&str, &[&str])] = &[
     ("fig2", &["fig2-left", "fig2-right"]),
-    // Figs. 1, 3, 4, 5: the 2D cluster-growth runs, one per restitution.
-    ("fig1", &["fig1-r0.99", "fig1-r0.95", "fig1-r0.9", "fig1-r0.8"]),
+    // Figs. 1, 3, 4, 5: the 2D cluster-growth runs, one per restitution,
+    // and the saturation regime over replicas.
+    ("fig1", &["fig1-r0.99", "fig1-r0.95", "fig1-r0.9", "fig1-r0.8", "fig1-saturation"]),
 ];
 
 /// Other names of a composite: Fig. 4 comes from the runs of Fig. 1.
@@ -853,7 +854,7 @@ fn tc_theory_error(tau_c0: f64) -> Option<f64> {
         .map(|p| p.1)
 }
 
-fn t_quantile(p: f64, dof: usize) -> f64 {
+pub(super) fn t_quantile(p: f64, dof: usize) -> f64 {
     StudentsT::new(0.0, 1.0, dof.max(1) as f64).map(|t| t.inverse_cdf(p)).unwrap_or(f64::NAN)
 }
 
