@@ -170,6 +170,11 @@ fn haff_scene(dim: usize, large: bool) -> String {
     )
 }
 
+/// The standard error of a `tc-j` sample is pooled with this many samples
+/// on either side (60 log-spaced samples from τ = 0.08 to 100: the 11
+/// span a factor of about 4 in τ).
+const SE_POOL: usize = 5;
+
 /// τ_c(0) of the TC gates and the measured third-order theory error at
 /// each: max over τ ≤ 100 of |E_sim/E_J − 1|, 3D, N = 2000, ν = 0.25,
 /// r = 0.99, 4 replicas, 60 log-spaced samples (`hardsoft run` of this
@@ -314,13 +319,24 @@ pub fn validate(
             let (taus, e, se) = (s.col("tau")?, s.col("E")?, s.col("E_se")?);
             let j = JSolution::solve(tau_c0, Psi::ThirdOrder, 100.0)?;
             let r = r_theory(0.99);
-            let (mut worst, mut at, mut se_at) = (0.0f64, 0.0, 0.0);
+            // The relative standard error of the replica mean, pooled (RMS)
+            // over the nearest samples in ln τ: from 4 replicas one sample's
+            // has 3 degrees of freedom and can come out several times too
+            // small by chance; the neighbours' share its τ-dependence.
+            let rel: Vec<f64> = (0..taus.len()).map(|k| se[k] / e[k]).collect();
+            let pooled = |k: usize| {
+                let (a, b) = (k.saturating_sub(SE_POOL).max(1), (k + SE_POOL + 1).min(taus.len()));
+                (rel[a..b].iter().map(|x| x * x).sum::<f64>() / (b - a) as f64).sqrt()
+            };
+            // The τ closest to its bound (or furthest beyond it).
+            let (mut worst, mut at, mut se_at, mut margin) = (0.0f64, 0.0, 0.0, f64::NEG_INFINITY);
             for k in 1..taus.len() {
                 // The theory's τ for a different restitution (fault test).
                 let tau_th = taus[k] * theory::dissipation(r) / theory::dissipation(0.99);
                 let dev = e[k] / j.energy(tau_th.min(100.0)) - 1.0;
-                if dev.abs() > worst.abs() {
-                    (worst, at, se_at) = (dev, taus[k], se[k] / e[k]);
+                let se_k = pooled(k);
+                if dev.abs() - (theory_error + 3.0 * se_k) > margin {
+                    (worst, at, se_at, margin) = (dev, taus[k], se_k, dev.abs() - theory_error - 3.0 * se_k);
                 }
             }
             let tol = theory_error + 3.0 * se_at;
@@ -331,8 +347,10 @@ pub fn validate(
                 tolerance: tol,
                 reason: format!(
                     "measured theory error of the third-order expansion at this τ_c(0), {theory_error} (3D, N = 2000, \
-                     4 replicas), + 3 standard errors at the worst τ ({:.1e})",
-                    3.0 * se_at
+                     4 replicas), + 3 standard errors of the replica mean ({:.1e}, pooled over the {} samples nearest \
+                     in ln τ); shown at the τ closest to its bound",
+                    3.0 * se_at,
+                    2 * SE_POOL + 1
                 ),
                 passed: worst.abs() <= tol,
                 wall_s: t0.elapsed().as_secs_f64() + run_wall / 3.0,
