@@ -845,13 +845,10 @@ fn provenance_section(run: &RunData, prefix: &str) -> Section {
 // ------------------------------------------------------------------ checks
 
 /// Measured error of the third-order expansion against the TC model (max
-/// over τ ≤ 100 of |E_sim/E_J − 1|; 3D, N = 2000, ν = 0.25, r = 0.99, 4
-/// replicas): the `ed-tc-j` gates' numbers, and 10 % at τ_c(0) = 1 (README).
+/// over τ ≤ 100 of |E_sim/E_J − 1|; 3D, N = 2000, ν = 0.25, r = 0.99): the
+/// `ed-tc-j` gates' numbers, and 10 % at τ_c(0) = 1 (README).
 fn tc_theory_error(tau_c0: f64) -> Option<f64> {
-    [(0.03, 0.0044), (0.1, 0.0082), (0.3, 0.0284), (1.0, 0.10)]
-        .iter()
-        .find(|(t, _)| (t - tau_c0).abs() < 1e-9 * t)
-        .map(|p| p.1)
+    crate::gates::TC_THEORY_ERROR.iter().chain(&[(1.0, 0.10)]).find(|(t, _)| (t - tau_c0).abs() < 1e-9 * t).map(|p| p.1)
 }
 
 pub(super) fn t_quantile(p: f64, dof: usize) -> f64 {
@@ -881,7 +878,7 @@ pub fn scene_checks(run: &RunData) -> anyhow::Result<Vec<GateResult>> {
                 value: d.value.abs(),
                 tolerance: tol,
                 reason: format!(
-                    "measured error of the third-order expansion at this τ_c(0), {err} (3D, N = 2000, 4 replicas, the \
+                    "measured error of the third-order expansion at this τ_c(0), {err} (3D, N = 2000, 64 replicas, the \
                      ed-tc-j gates), + 3 standard errors of the replica mean pooled over τ ({:.1e}); signed {:+.4} \
                      at τ = {:.2}",
                     3.0 * se,
