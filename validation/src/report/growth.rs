@@ -256,8 +256,8 @@ pub fn sections(runs: &[&RunData], plots: &Path, findings: &mut Vec<String>) -> 
             "E(τ) (top) with Eq. (4) and a τ^−1 line, and the collision frequency per particle in units of 1/t_E(0) \
          (bottom) with Eq. (6) in the homogeneous cooling state, for each restitution (one run each, 2D, \
          N = {}, ν = {}, TC model). Collision frequencies are per sampling interval, at its geometric mean τ.",
-            sizes(&set, |r| r.data.scene.particles as f64),
-            sizes(&set, |r| r.data.scene.volume_fraction),
+            distinct(&set, |r| r.data.scene.particles as f64),
+            distinct(&set, |r| r.data.scene.volume_fraction),
         ),
     );
     out.push(s);
@@ -438,7 +438,7 @@ pub fn sections(runs: &[&RunData], plots: &Path, findings: &mut Vec<String>) -> 
 }
 
 /// The distinct values of `f` over the runs, for a caption.
-fn sizes(set: &[Run], f: impl Fn(&Run) -> f64) -> String {
+fn distinct(set: &[Run], f: impl Fn(&Run) -> f64) -> String {
     let mut v: Vec<f64> = set.iter().map(f).collect();
     v.sort_by(f64::total_cmp);
     v.dedup();
