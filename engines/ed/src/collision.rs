@@ -83,6 +83,16 @@ pub fn pair_time_within<const D: usize>(
     pair_time(r12, v12, sigma, growth).filter(|&t| t < horizon)
 }
 
+/// Without growth: true when the pair cannot touch before `horizon`, from
+/// the bound `t ≥ c / (−2b)` (as `√Δ ≤ −b`), before any square root. The
+/// bound is taken with a margin of 1e-9 relative, far above its round-off,
+/// so a pair it rejects would never have been kept by an exact comparison.
+#[inline(always)]
+pub fn too_late<const D: usize>(r12: &Vector<D>, v12: &Vector<D>, sigma: f64, horizon: f64) -> bool {
+    let b = r12.dot(v12);
+    b >= 0.0 || r12.norm_squared() - sigma * sigma > -2.0 * b * horizon * (1.0 + 1e-9)
+}
+
 /// [`pair_time`] without diameter growth as one number, `∞` for no contact,
 /// computed without branches: a neighbour scan then never mispredicts on
 /// whether a pair approaches (half of them do, at random). Same formula and
@@ -182,6 +192,29 @@ mod tests {
         let touching = Vector::<3>::new(0.999, 0.0, 0.0);
         assert_eq!(pair_time_or_inf(&touching, &Vector::<3>::new(-1.0, 0.0, 0.0), 1.0), 0.0);
         assert_eq!(pair_time_or_inf(&touching, &Vector::<3>::new(1.0, 0.0, 0.0), 1.0), f64::INFINITY);
+    }
+
+    #[test]
+    fn too_late_never_rejects_an_earlier_contact() {
+        let mut x: u64 = 7;
+        let mut u = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut rejected = 0;
+        for _ in 0..200_000 {
+            let r = Vector::<3>::new(1.6 * u(), 1.6 * u(), 1.6 * u());
+            let v = Vector::<3>::new(u(), u(), u());
+            let t = pair_time_or_inf(&r, &v, 1.0);
+            // Horizons around the contact time, down to a hair above it.
+            let horizon = if t.is_finite() { t * (1.0 + 1e-15 * u().abs()) + 1e-300 } else { 2.0 * u().abs() };
+            if too_late(&r, &v, 1.0, horizon) {
+                rejected += 1;
+                assert!(t >= horizon, "{r:?} {v:?}: t = {t} < horizon {horizon}");
+            }
+        }
+        // It must also reject: most receding or distant pairs.
+        assert!(rejected > 100_000, "{rejected}");
     }
 
     #[test]

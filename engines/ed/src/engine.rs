@@ -5,7 +5,7 @@
 //! invalidation by collision counters, particle-local clocks, particles
 //! re-sorted in space now and then (the caller's order is kept outside).
 
-use crate::collision::{collide, pair_time, pair_time_or_inf, pair_time_within, CollisionOutcome};
+use crate::collision::{collide, pair_time, pair_time_or_inf, pair_time_within, too_late, CollisionOutcome};
 use crate::queue::Calendar;
 use hardsoft_core::{Checkpoint, CheckpointError, Dec, Enc, Engine, EngineError, PeriodicBox, State, Target, Vector};
 
@@ -418,14 +418,14 @@ impl<const D: usize> EdEngine<D> {
             let bj = &self.body[j as usize];
             let mut r12 = bj.x + bj.v * (now - bj.t) - xi;
             for k in 0..D {
-                if r12[k] > half {
-                    r12[k] -= length;
-                } else if r12[k] < -half {
-                    r12[k] += length;
-                }
+                r12[k] = minimum_image(r12[k], half, length);
             }
+            // Most members are rejected before the square root: receding,
+            // or too far to touch before the runner-up.
             let v12 = bj.v - vi;
-            rank(&mut first, &mut second, now + pair_time_or_inf(&r12, &v12, sigma), j, &self.stamp);
+            if !too_late(&r12, &v12, sigma, second.time - now) {
+                rank(&mut first, &mut second, now + pair_time_or_inf(&r12, &v12, sigma), j, &self.stamp);
+            }
         }
         self.pending[i] = first;
         self.runner_up[i] = second;
@@ -793,11 +793,7 @@ impl<const D: usize> EdEngine<D> {
             }
             let mut r12 = bj.x + bj.v * (now - bj.t) - xi;
             for k in 0..D {
-                if r12[k] > half {
-                    r12[k] -= length;
-                } else if r12[k] < -half {
-                    r12[k] += length;
-                }
+                r12[k] = minimum_image(r12[k], half, length);
             }
             let v12 = bj.v - vi;
             // A pair may touch at two images; keep its earliest only.
@@ -1259,4 +1255,13 @@ fn rank(first: &mut Pending, second: &mut Pending, t: f64, j: u32, stamp: &[u32]
             *second = p;
         }
     }
+}
+
+/// One component of the minimum-image separation, for a component within
+/// `(−L, L)`: the same as two comparisons, as selects instead of branches.
+#[inline(always)]
+fn minimum_image(r: f64, half: f64, length: f64) -> f64 {
+    let up = if r < -half { length } else { 0.0 };
+    let down = if r > half { length } else { 0.0 };
+    r + up - down
 }
