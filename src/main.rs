@@ -181,6 +181,11 @@ enum Command {
         /// MD: steps per contact, t_c/dt.
         #[arg(long, default_value_t = 50.0)]
         steps_per_contact: f64,
+        /// Elastic thermalizing collisions per particle in the state's
+        /// preparation (scene key `thermalize_collisions`) [default: the
+        /// scene default, 100]; fewer make large states quick to prepare.
+        #[arg(long)]
+        thermalize: Option<f64>,
         /// Threads for the engine.
         #[arg(long, default_value_t = 1)]
         threads: usize,
@@ -260,6 +265,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    hardsoft_validation::bench::release_large_arrays();
     match real_main() {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(1),
@@ -370,6 +376,7 @@ fn real_main() -> anyhow::Result<bool> {
             tau,
             steps,
             steps_per_contact,
+            thermalize,
             threads,
             seed,
             repeats,
@@ -394,6 +401,7 @@ fn real_main() -> anyhow::Result<bool> {
                 tau,
                 steps,
                 steps_per_contact,
+                thermalize,
                 threads,
                 seed,
                 repeats,

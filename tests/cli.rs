@@ -208,6 +208,13 @@ fn bench_reports_work_time_rates_and_memory() {
     }
     // Elastic: the timed run conserves the energy (round-off only).
     assert!((ed["final_kinetic_energy_ratio"].as_f64().unwrap() - 1.0).abs() < 1e-10, "{ed}");
+    // The engine's own arrays: at least the 64-byte body of each particle,
+    // and (elastic, cells) none of the collision history.
+    let heap = ed["engine_heap_bytes_per_particle"].as_f64().unwrap();
+    assert!((64.0..200.0).contains(&heap), "{ed}");
+    // A quick preparation: half an elastic collision per particle.
+    let quick = bench_json(&["bench", "ed", "--n", "500", "--collisions", "1000", "--thermalize", "0.5", "--json"]);
+    assert_eq!(quick["thermalize_binary_collisions"], 125, "{quick}");
     let md = bench_json(&["bench", "md", "--n", "343", "--steps", "300", "--threads", "2", "--json"]);
     assert_eq!(md["atom_steps"], 343 * 300);
     for k in ["wall_s", "cpu_s", "atom_steps_per_s", "atom_steps_per_cpu_s", "peak_rss_bytes"] {
@@ -269,6 +276,7 @@ fn bench_refuses_bad_flags_by_name() {
         (&["bench", "md", "--vs", "gromacs"][..], "--vs = `gromacs`"),
         (&["bench", "xx"][..], "bench engine `xx`"),
         (&["bench", "md", "--threads", "0"][..], "--threads = 0"),
+        (&["bench", "ed", "--thermalize=-1"][..], "thermalize_collisions"),
     ] {
         let o = hardsoft(dir.path(), args);
         let err = String::from_utf8_lossy(&o.stderr);

@@ -42,15 +42,21 @@ fn main() {
     std::fs::write(out, src).expect("write recorded_files.rs");
 }
 
-/// Every file below `dir` (directories too, so that a new one triggers a rebuild).
+/// Every file below `dir` (directories too, so that a new one triggers a
+/// rebuild). Hidden entries are skipped: `reference record` works in a
+/// temporary `.lammps.run.<pid>` folder there, which a build running
+/// meanwhile would embed and then fail to find.
 fn collect(dir: &Path, files: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(dir) else { return };
     for e in entries.flatten() {
         let p = e.path();
+        if p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.')) {
+            continue;
+        }
         if p.is_dir() {
             println!("cargo:rerun-if-changed={}", p.display());
             collect(&p, files);
-        } else if p.file_name().is_some_and(|n| !n.to_string_lossy().starts_with('.')) {
+        } else {
             files.push(p);
         }
     }

@@ -58,6 +58,9 @@ pub struct BenchOptions {
     pub steps: Option<u64>,
     /// MD: `t_c / dt`.
     pub steps_per_contact: f64,
+    /// Thermalizing collisions per particle in the preparation (scene
+    /// default when `None`).
+    pub thermalize: Option<f64>,
     /// Rayon threads for the engine (the MD force loop).
     pub threads: usize,
     pub seed: u64,
@@ -82,6 +85,7 @@ impl Default for BenchOptions {
             tau: None,
             steps: None,
             steps_per_contact: 50.0,
+            thermalize: None,
             threads: 1,
             seed: 1,
             repeats: 1,
@@ -117,6 +121,9 @@ pub fn bench_scene(o: &BenchOptions) -> anyhow::Result<Scene> {
          restitution = {:?}\nseed = {}\nengines = [\"{engine}\"]\n",
         o.dim, o.n, o.nu, o.restitution, o.seed
     );
+    if let Some(t) = o.thermalize {
+        text.push_str(&format!("[init]\nthermalize_collisions = {t:?}\n"));
+    }
     match o.engine {
         BenchEngine::Ed => {
             if o.steps.is_some() {
@@ -157,7 +164,8 @@ pub fn bench_scene(o: &BenchOptions) -> anyhow::Result<Scene> {
     Scene::from_toml(&text).map_err(|e| {
         anyhow::anyhow!(
             "{e}\n(the bench flags map to scene keys: --dim → dim, --n → particles, --nu → volume_fraction, \
-             --restitution → restitution, --tau-c0 → tau_c0, --steps-per-contact → steps_per_contact)"
+             --restitution → restitution, --tau-c0 → tau_c0, --steps-per-contact → steps_per_contact, \
+             --thermalize → thermalize_collisions)"
         )
     })
 }
@@ -171,6 +179,22 @@ pub fn cpu_seconds() -> f64 {
         return f64::NAN;
     }
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// Makes glibc return every large array to the system when it is freed.
+/// By default the threshold above which it maps arrays on their own rises
+/// to the size of each one freed (up to 32 MB), so that after an engine
+/// hands its state to the next the freed arrays stay in the heap, unused
+/// but resident: measured 157 bytes per particle at peak for an engine of
+/// 134 (N = 10^6), against 145 with the threshold fixed. Call once at the
+/// start of the program, before any thread.
+pub fn release_large_arrays() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: sets one malloc tunable; no memory is touched. The value is
+    // glibc's own default, only no longer adjusted.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 128 * 1024);
+    }
 }
 
 /// Peak resident set of this process (`VmHWM`), bytes.
@@ -228,7 +252,7 @@ pub fn bench(o: &BenchOptions) -> anyhow::Result<Value> {
 
 fn bench_dim<const D: usize>(o: &BenchOptions, mut scene: Scene) -> anyhow::Result<Value> {
     let started = Instant::now();
-    let (state, _) = crate::run::obtain_state::<D>(&scene, None, false)?;
+    let (state, prep) = crate::run::obtain_state::<D>(&scene, None, false)?;
     let prepare_s = started.elapsed().as_secs_f64();
     let mut out = json!({
         "engine": match o.engine { BenchEngine::Ed => "ed", BenchEngine::Md => "md" },
@@ -240,11 +264,12 @@ fn bench_dim<const D: usize>(o: &BenchOptions, mut scene: Scene) -> anyhow::Resu
         "repeats": o.repeats,
         "seed": o.seed,
         "prepare_s": prepare_s,
+        "thermalize_binary_collisions": prep["thermalize_binary_collisions"],
         "version": env!("CARGO_PKG_VERSION"),
         "build": if cfg!(debug_assertions) { "debug" } else { "release" },
     });
     match o.engine {
-        BenchEngine::Ed => bench_ed(o, &scene, &state, &mut out)?,
+        BenchEngine::Ed => bench_ed(o, &scene, state, &mut out)?,
         BenchEngine::Md => bench_md(o, &mut scene, &state, &mut out)?,
     }
     out["peak_rss_bytes"] = json!(peak_rss_bytes());
@@ -253,15 +278,23 @@ fn bench_dim<const D: usize>(o: &BenchOptions, mut scene: Scene) -> anyhow::Resu
     Ok(out)
 }
 
-fn bench_ed<const D: usize>(o: &BenchOptions, scene: &Scene, state: &State<D>, out: &mut Value) -> anyhow::Result<()> {
+/// ED: the last repeat's engine takes the state (and earlier repeats a
+/// copy), so with one repeat the peak memory is the engine's alone.
+fn bench_ed<const D: usize>(o: &BenchOptions, scene: &Scene, state: State<D>, out: &mut Value) -> anyhow::Result<()> {
     let config = EdConfig { restitution: scene.restitution, contact_time: scene.ed_contact_time() };
     out["tau_c0"] = json!(o.tau_c0.unwrap_or(0.0));
     out["contact_time"] = json!(config.contact_time);
+    let kinetic0 = state.kinetic_energy();
+    let mut state = Some(state);
     let mut runs = Vec::new();
     let mut tenths: Vec<Vec<f64>> = Vec::new();
-    let mut last_engine = None;
-    for _ in 0..o.repeats {
-        let mut ed = EdEngine::new(state, config)?;
+    let mut last_engine: Option<EdEngine<D>> = None;
+    for r in 0..o.repeats {
+        // One engine at a time.
+        drop(last_engine.take());
+        let s = if r + 1 == o.repeats { state.take() } else { state.clone() };
+        let mut ed = EdEngine::from_state(s.expect("the state until the last repeat"), config)?;
+        out["engine_heap_bytes_per_particle"] = json!(ed.heap_bytes() as f64 / o.n as f64);
         let r = match o.tau {
             None => {
                 let c = scene.collisions_total(scene.stop.collisions.expect("collision stop"));
@@ -311,7 +344,7 @@ fn bench_ed<const D: usize>(o: &BenchOptions, scene: &Scene, state: &State<D>, o
     out["tc_elastic"] = json!(c.tc_elastic);
     out["cell_crossings"] = json!(c.crossings);
     out["stale_events"] = json!(c.stale);
-    out["final_kinetic_energy_ratio"] = json!(ed.kinetic_energy() / state.kinetic_energy());
+    out["final_kinetic_energy_ratio"] = json!(ed.kinetic_energy() / kinetic0);
     if !tenths.is_empty() {
         let first: Vec<f64> = tenths.iter().map(|s| s[0]).collect();
         let last: Vec<f64> = tenths.iter().map(|s| s[9]).collect();
@@ -482,6 +515,9 @@ pub fn describe(v: &Value) -> String {
     }
     if let Some(b) = v["peak_rss_bytes_per_particle"].as_f64() {
         s.push_str(&format!("\npeak RSS {:.1} MB, {b:.0} bytes per particle", f("peak_rss_bytes") / 1e6));
+    }
+    if let Some(b) = v["engine_heap_bytes_per_particle"].as_f64() {
+        s.push_str(&format!(" (the engine's own arrays: {b:.0})"));
     }
     s
 }

@@ -237,7 +237,7 @@ impl SpatialObserver {
                 self.write_snapshot::<D>(state, tau_snap, window.max(0.0), &rates, scene)?;
             }
             self.prev_counts.clear();
-            self.prev_counts.extend_from_slice(counts);
+            self.prev_counts.extend_from_slice(&counts);
         }
         self.prev_t = t;
         Ok(())

@@ -49,8 +49,8 @@ pub trait Engine<const D: usize> {
     /// Binary collisions (ED) or contacts begun (MD) since the start.
     fn collisions(&self) -> u64;
     /// Per-particle collision counts since the start (each collision counts
-    /// for both partners).
-    fn particle_collisions(&self) -> &[u64];
+    /// for both partners), in the order of the initial state.
+    fn particle_collisions(&self) -> Vec<u64>;
     /// Positions and velocities now.
     fn state(&self) -> State<D>;
 }

@@ -16,7 +16,7 @@ const NONE: u32 = u32::MAX;
 /// previous within [`RAPID_FRACTION`] of the mean free time, count as
 /// inelastic collapse. A gas never shows this: a recollision that soon has a
 /// probability of order `RAPID_FRACTION` per collision.
-const RAPID_LIMIT: u32 = 1000;
+const RAPID_LIMIT: u16 = 1000;
 const RAPID_FRACTION: f64 = 1e-10;
 
 /// Re-sort the particles in space after this many collisions per particle,
@@ -107,8 +107,8 @@ pub struct EdEngine<const D: usize> {
     // Per particle, struct of arrays, in the engine's own order (particles
     // are re-sorted in space now and then); `id` maps back to the caller's.
     body: Vec<Body<D>>,
-    /// Collisions of this particle (wrapping): the validity stamp of
-    /// predictions.
+    /// Collisions of this particle (wrapping at 2^32): the validity stamp
+    /// of predictions, and the per-particle collision count.
     stamp: Vec<u32>,
     pending: Vec<Pending>,
     /// The second-best collision of the same scan: when the best goes
@@ -116,15 +116,18 @@ pub struct EdEngine<const D: usize> {
     /// without a new scan (every pair with a partner that did collide was
     /// seen by that partner's own scan).
     runner_up: Vec<Pending>,
-    /// Next cell crossing: time and direction (`2·axis + (1 if +)`).
-    cross_time: Vec<f64>,
-    cross_dir: Vec<u8>,
-    /// Time of the last collision (TC model, collapse detection).
+    // The next cell crossing (or shell exit) is not kept: the calendar holds
+    // the earlier of it and the pending collision, and `crossing` gives it
+    // again to the last bit from the unchanged body.
+    /// Whether the run needs each particle's collision history: the TC
+    /// model, collapse detection and jamming only exist with `r < 1`,
+    /// `t_c > 0` or growing diameters. Without, the two arrays are empty.
+    history: bool,
+    /// Time of the last collision and the count of rapid recollisions in a
+    /// row (TC model, collapse detection).
     last_collision: Vec<f64>,
-    rapid: Vec<u32>,
+    rapid: Vec<u16>,
     id: Vec<u32>,
-    /// Collisions per particle in the caller's order.
-    count: Vec<u64>,
     next_resort: u64,
 
     strategy: Strategy,
@@ -159,7 +162,86 @@ impl<const D: usize> EdEngine<D> {
     /// (Lubachevsky–Stillinger compression); cells are sized for the
     /// state's final diameter.
     pub fn with_growth(state: &State<D>, config: EdConfig, diameter0: f64, growth: f64) -> Result<Self, EngineError> {
-        let n = state.len();
+        Self::build(Self::bodies(state), state, config, diameter0, growth)
+    }
+
+    /// [`Self::new`] consuming the state: its arrays are freed before the
+    /// engine's own are allocated, so a large gas is never held twice.
+    pub fn from_state(state: State<D>, config: EdConfig) -> Result<Self, EngineError> {
+        let diameter = state.diameter;
+        Self::from_state_with_growth(state, config, diameter, 0.0)
+    }
+
+    /// [`Self::with_growth`] consuming the state (see [`Self::from_state`]).
+    pub fn from_state_with_growth(
+        mut state: State<D>,
+        config: EdConfig,
+        diameter0: f64,
+        growth: f64,
+    ) -> Result<Self, EngineError> {
+        let body = Self::bodies(&state);
+        state.positions = Vec::new();
+        state.velocities = Vec::new();
+        Self::build(body, &state, config, diameter0, growth)
+    }
+
+    /// The engine's state, freeing the event data before the state's arrays
+    /// are allocated (see [`Self::from_state`]).
+    pub fn into_state(mut self) -> State<D> {
+        self.pending = Vec::new();
+        self.runner_up = Vec::new();
+        self.stamp = Vec::new();
+        self.last_collision = Vec::new();
+        self.rapid = Vec::new();
+        self.centre = Vec::new();
+        self.neighbours = Vec::new();
+        self.n_neighbours = Vec::new();
+        self.head = Vec::new();
+        self.queue = Calendar::new(0);
+        self.state()
+    }
+
+    /// Bytes the engine holds on the heap (capacities), for the benchmark's
+    /// memory per particle.
+    pub fn heap_bytes(&self) -> usize {
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        b(&self.body)
+            + b(&self.stamp)
+            + b(&self.pending)
+            + b(&self.runner_up)
+            + b(&self.last_collision)
+            + b(&self.rapid)
+            + b(&self.id)
+            + b(&self.centre)
+            + b(&self.neighbours)
+            + b(&self.n_neighbours)
+            + b(&self.head)
+            + b(&self.images)
+            + self.queue.heap_bytes()
+    }
+
+    fn bodies(state: &State<D>) -> Vec<Body<D>> {
+        let wrap = |x: &Vector<D>| state.pbox.wrap(*x);
+        state
+            .positions
+            .iter()
+            .zip(&state.velocities)
+            .map(|(x, v)| Body { x: wrap(x), v: *v, t: state.time, next: NONE, cell: 0 })
+            .collect()
+    }
+
+    /// The engine for `body` in the box, with the mass, clock and final
+    /// diameter of `frame` (whose particle arrays are not read).
+    fn build(
+        body: Vec<Body<D>>,
+        frame: &State<D>,
+        config: EdConfig,
+        diameter0: f64,
+        growth: f64,
+    ) -> Result<Self, EngineError> {
+        let n = body.len();
         if n < 2 {
             return Err(EngineError::Config(format!("need at least 2 particles, got {n}")));
         }
@@ -169,34 +251,29 @@ impl<const D: usize> EdEngine<D> {
         if !(config.contact_time >= 0.0 && config.contact_time.is_finite()) {
             return Err(EngineError::Config(format!("contact_time = {} must be ≥ 0", config.contact_time)));
         }
-        let length = state.pbox.length;
-        let sigma_max = state.diameter.max(diameter0);
+        let length = frame.pbox.length;
+        let sigma_max = frame.diameter.max(diameter0);
         if length <= sigma_max {
             return Err(EngineError::Config(format!("box length {length} must exceed the diameter {sigma_max}")));
         }
+        let history = config.restitution < 1.0 || config.contact_time > 0.0 || growth != 0.0;
+        let per_particle = |k: usize| if history { k } else { 0 };
         let mut e = Self {
-            pbox: state.pbox,
+            pbox: frame.pbox,
             length,
-            mass: state.mass,
+            mass: frame.mass,
             config,
             sigma_ref: diameter0,
             growth,
-            t_ref: state.time,
-            body: state
-                .positions
-                .iter()
-                .zip(&state.velocities)
-                .map(|(x, v)| Body { x: state.pbox.wrap(*x), v: *v, t: state.time, next: NONE, cell: 0 })
-                .collect(),
+            t_ref: frame.time,
+            body,
             stamp: vec![0; n],
             pending: vec![NO_EVENT; n],
             runner_up: vec![NO_EVENT; n],
-            cross_time: vec![f64::INFINITY; n],
-            cross_dir: vec![0; n],
-            last_collision: vec![f64::NEG_INFINITY; n],
-            rapid: vec![0; n],
+            history,
+            last_collision: vec![f64::NEG_INFINITY; per_particle(n)],
+            rapid: vec![0; per_particle(n)],
             id: (0..n as u32).collect(),
-            count: vec![0; n],
             next_resort: 0,
             strategy: Strategy::Cells,
             sigma_max,
@@ -209,13 +286,13 @@ impl<const D: usize> EdEngine<D> {
             head: Vec::new(),
             images: Vec::new(),
             queue: Calendar::new(n),
-            time: state.time,
+            time: frame.time,
             counters: EdCounters::default(),
             virial: 0.0,
             rapid_dt: 0.0,
         };
         e.update_rapid_dt();
-        let nu = n as f64 * hardsoft_core::geometry::particle_volume(D, state.diameter) / state.pbox.volume(D);
+        let nu = n as f64 * hardsoft_core::geometry::particle_volume(D, frame.diameter) / frame.pbox.volume(D);
         let lists = growth == 0.0 && nu >= LISTS_FROM_VOLUME_FRACTION;
         e.setup(if lists { Strategy::NeighbourLists } else { Strategy::Cells });
         Ok(e)
@@ -269,9 +346,10 @@ impl<const D: usize> EdEngine<D> {
         self.images = self.one_cell_images();
         self.strategy = strategy;
         let n = self.body.len();
-        for i in 0..n {
+        // Linked in the cells, which `resort` walks.
+        for i in (0..n).rev() {
             let c = self.cell_of(&self.body[i].x);
-            self.body[i].cell = c as u32;
+            self.insert(i, c);
         }
         if strategy == Strategy::NeighbourLists {
             self.centre = self.body.iter().map(|b| b.x).collect();
@@ -405,14 +483,14 @@ impl<const D: usize> EdEngine<D> {
 
     /// [`Self::scan`] with lists: the list members, collisions before the
     /// shell exit only.
-    fn scan_list(&mut self, i: usize) {
+    fn scan_list(&mut self, i: usize, exit: f64) {
         let now = self.time;
         let xi = self.position_at(i, now);
         let vi = self.body[i].v;
         let sigma = self.sigma_at(now);
         let (half, length) = (0.5 * self.length, self.length);
         // Only collisions before the shell exit count.
-        let exit = Pending { time: self.cross_time[i], partner: NONE, stamp: 0 };
+        let exit = Pending { time: exit, partner: NONE, stamp: 0 };
         let (mut first, mut second) = (exit, exit);
         for &j in &self.neighbours[i][..self.n_neighbours[i] as usize] {
             let bj = &self.body[j as usize];
@@ -443,12 +521,6 @@ impl<const D: usize> EdEngine<D> {
     /// Δt, the reduced pressure is `P = p/(nT) − 1 = ΔW / (D N T̄ Δt)`.
     pub fn virial(&self) -> f64 {
         self.virial
-    }
-
-    /// Time of each particle's last collision (−∞ if none), in the order of
-    /// the initial state.
-    pub fn last_collision_times(&self) -> Vec<f64> {
-        self.by_id(|i| self.last_collision[i])
     }
 
     /// A per-particle quantity in the caller's particle order.
@@ -545,30 +617,28 @@ impl<const D: usize> EdEngine<D> {
 
     /// Renumbers the particles in the Morton order of their cells (and by
     /// old index within a cell: deterministic), relinks the cells and
-    /// rebuilds the queue. Predictions move with their particles.
+    /// rebuilds the queue. Predictions move with their particles. Needs 4
+    /// bytes per particle beyond the engine (the new index of each).
     fn resort(&mut self) {
         let n = self.body.len();
-        let morton = |c: [usize; D]| -> u64 {
-            let mut key = 0u64;
-            for bit in 0..10 {
-                for (k, ck) in c.iter().enumerate() {
-                    key |= (((ck >> bit) & 1) as u64) << (D * bit + k);
-                }
-            }
-            key
-        };
-        // Key and old index in one word (Morton code ≤ 30 bits): one sort
-        // of plain integers, ties impossible.
-        let mut keys: Vec<u64> =
-            (0..n).map(|i| (morton(self.cell_coords(self.body[i].cell as usize)) << 32) | i as u64).collect();
-        keys.sort_unstable();
-        let order: Vec<u32> = keys.iter().map(|&k| k as u32).collect();
-        drop(keys);
-        // New index of each old one, for the partners.
         let mut new_of = vec![0u32; n];
-        for (k, &old) in order.iter().enumerate() {
-            new_of[old as usize] = k as u32;
-        }
+        let (mut next, mut members) = (0u32, Vec::new());
+        let (head, body) = (&self.head, &self.body);
+        z_order::<D>(self.ncell, &mut |c| {
+            members.clear();
+            let mut j = head[c];
+            while j != NONE {
+                members.push(j);
+                j = body[j as usize].next;
+            }
+            members.sort_unstable();
+            for &old in &members {
+                new_of[old as usize] = next;
+                next += 1;
+            }
+        });
+        // Every particle is in one cell's list (else `permute` would not end).
+        assert_eq!(next as usize, n, "cell lists out of step with the particles");
         for p in self.pending.iter_mut().chain(self.runner_up.iter_mut()) {
             if p.partner != NONE {
                 p.partner = new_of[p.partner as usize];
@@ -579,29 +649,30 @@ impl<const D: usize> EdEngine<D> {
                 *j = new_of[*j as usize];
             }
         }
-        drop(new_of);
-        let mut done = vec![false; n];
-        permute(&mut self.body, &order, &mut done);
-        permute(&mut self.stamp, &order, &mut done);
-        permute(&mut self.pending, &order, &mut done);
-        permute(&mut self.runner_up, &order, &mut done);
-        permute(&mut self.cross_time, &order, &mut done);
-        permute(&mut self.cross_dir, &order, &mut done);
-        permute(&mut self.last_collision, &order, &mut done);
-        permute(&mut self.rapid, &order, &mut done);
-        permute(&mut self.id, &order, &mut done);
-        if self.strategy == Strategy::NeighbourLists {
-            permute(&mut self.centre, &order, &mut done);
-            permute(&mut self.neighbours, &order, &mut done);
-            permute(&mut self.n_neighbours, &order, &mut done);
+        let mut done = vec![0u64; n.div_ceil(64)];
+        permute(&mut self.body, &new_of, &mut done);
+        permute(&mut self.stamp, &new_of, &mut done);
+        permute(&mut self.pending, &new_of, &mut done);
+        permute(&mut self.runner_up, &new_of, &mut done);
+        permute(&mut self.id, &new_of, &mut done);
+        permute(self.queue.keys_mut(), &new_of, &mut done);
+        if self.history {
+            permute(&mut self.last_collision, &new_of, &mut done);
+            permute(&mut self.rapid, &new_of, &mut done);
         }
+        if self.strategy == Strategy::NeighbourLists {
+            permute(&mut self.centre, &new_of, &mut done);
+            permute(&mut self.neighbours, &new_of, &mut done);
+            permute(&mut self.n_neighbours, &new_of, &mut done);
+        }
+        drop(new_of);
         self.head.fill(NONE);
         // Backwards, so that each cell's list runs in increasing index.
         for i in (0..n).rev() {
             let c = self.body[i].cell as usize;
             self.insert(i, c);
         }
-        self.queue.rebuild(self.time, |i| self.pending[i].time.min(self.cross_time[i]));
+        self.queue.rebucket(self.time);
         self.next_resort = self.counters.collisions + RESORT_COLLISIONS_PER_PARTICLE * n as u64 / 2;
     }
 
@@ -642,24 +713,28 @@ impl<const D: usize> EdEngine<D> {
         self.pending.fill(NO_EVENT);
         self.runner_up.fill(NO_EVENT);
         for i in 0..n {
-            self.cross_time[i] = self.crossing(i);
-            self.scan(i, None);
-            self.schedule(i);
+            let (cross, _) = self.crossing(i);
+            self.scan(i, None, cross);
+            self.queue.keys_mut()[i] = self.pending[i].time.min(cross);
         }
         // Bucket width from the new event times.
-        self.queue.rebuild(self.time, |i| self.pending[i].time.min(self.cross_time[i]));
+        self.queue.rebucket(self.time);
     }
 
+    /// Puts `i`'s next event in the calendar: its pending collision or its
+    /// next crossing `cross`, whichever comes first.
     #[inline(always)]
-    fn schedule(&mut self, i: usize) {
-        let t = self.pending[i].time.min(self.cross_time[i]);
+    fn schedule(&mut self, i: usize, cross: f64) {
+        let t = self.pending[i].time.min(cross);
         self.queue.update(i, t);
     }
 
-    /// Time and direction of the next cell crossing of `i` (from its clock).
-    fn crossing(&mut self, i: usize) -> f64 {
+    /// Time and direction (`2·axis + (1 if +)`) of the next cell crossing
+    /// of `i`, or its shell exit with lists (from its clock). A function of
+    /// `i`'s body alone, so the same bits each time until `i` moves.
+    fn crossing(&self, i: usize) -> (f64, u8) {
         if self.strategy == Strategy::NeighbourLists {
-            return self.shell_exit(i);
+            return (self.shell_exit(i), 0);
         }
         if self.ncell == 1 {
             // One cell: the scan covers the 3^D nearest images only, so a
@@ -671,7 +746,7 @@ impl<const D: usize> EdEngine<D> {
             // the run never ended.
             let v = self.body[i].v;
             let vmax = (0..D).map(|k| v[k].abs()).fold(0.0, f64::max);
-            return if vmax > 0.0 { self.body[i].t + 0.25 * self.length / vmax } else { f64::INFINITY };
+            return (if vmax > 0.0 { self.body[i].t + 0.25 * self.length / vmax } else { f64::INFINITY }, 0);
         }
         let coords = self.cell_coords(self.body[i].cell as usize);
         let (x, v) = (self.body[i].x, self.body[i].v);
@@ -690,17 +765,16 @@ impl<const D: usize> EdEngine<D> {
                 dir = (2 * k + usize::from(v[k] > 0.0)) as u8;
             }
         }
-        self.cross_dir[i] = dir;
-        self.body[i].t + best.max(0.0)
+        (self.body[i].t + best.max(0.0), dir)
     }
 
     /// Looks for the earliest collision of `i` with the particles of the
     /// neighbour cells (all `3^D`, or only the slab entered along `entered`
     /// after a crossing), from the current time; keeps the best in `i`'s
-    /// slot and tells the partner if it beats the partner's own.
-    fn scan(&mut self, i: usize, entered: Option<usize>) {
+    /// slot (`exit` bounds it with lists: the shell exit).
+    fn scan(&mut self, i: usize, entered: Option<usize>, exit: f64) {
         if self.strategy == Strategy::NeighbourLists {
-            return self.scan_list(i);
+            return self.scan_list(i, exit);
         }
         if self.ncell == 1 {
             return self.scan_box(i);
@@ -813,9 +887,9 @@ impl<const D: usize> EdEngine<D> {
         self.pending[i] = NO_EVENT;
         self.runner_up[i] = NO_EVENT;
         self.advance_particle(i, self.time);
-        self.cross_time[i] = self.crossing(i);
-        self.scan(i, None);
-        self.schedule(i);
+        let (cross, _) = self.crossing(i);
+        self.scan(i, None, cross);
+        self.schedule(i, cross);
     }
 
     /// Processes the next event if it is due by `t_max`; returns false when
@@ -827,7 +901,10 @@ impl<const D: usize> EdEngine<D> {
         }
         self.queue.taken();
         let ev = self.pending[i];
-        if self.cross_time[i] <= ev.time {
+        // Earlier than the pending collision (or none): the crossing. At a
+        // tie the collision goes first; its repredictions find the crossing
+        // due at once.
+        if t < ev.time || ev.partner == NONE {
             self.time = t;
             match self.strategy {
                 Strategy::Cells => self.cell_crossing(i, t),
@@ -842,7 +919,8 @@ impl<const D: usize> EdEngine<D> {
             if next.partner != NONE && next.stamp == self.stamp[next.partner as usize] {
                 self.pending[i] = next;
                 self.runner_up[i] = NO_EVENT;
-                self.schedule(i);
+                let (cross, _) = self.crossing(i);
+                self.schedule(i, cross);
             } else {
                 self.repredict(i);
             }
@@ -858,6 +936,8 @@ impl<const D: usize> EdEngine<D> {
 
     fn cell_crossing(&mut self, i: usize, t: f64) {
         self.counters.crossings += 1;
+        // The direction it was predicted with: the body has not changed.
+        let (_, dir) = self.crossing(i);
         self.advance_particle(i, t);
         if self.ncell == 1 {
             // A rescan event of a one-cell box (see `crossing`): predicted
@@ -867,7 +947,7 @@ impl<const D: usize> EdEngine<D> {
             self.body[i].x = self.pbox.wrap(self.body[i].x);
             return self.repredict(i);
         }
-        let dir = self.cross_dir[i] as usize;
+        let dir = dir as usize;
         let (axis, up) = (dir / 2, dir % 2 == 1);
         let mut coords = self.cell_coords(self.body[i].cell as usize);
         // Put the particle exactly on the boundary it crosses; wrap at the box.
@@ -890,9 +970,9 @@ impl<const D: usize> EdEngine<D> {
         let new = self.cell_index(&coords);
         self.remove(i);
         self.insert(i, new);
-        self.cross_time[i] = self.crossing(i);
-        self.scan(i, Some(dir));
-        self.schedule(i);
+        let (cross, _) = self.crossing(i);
+        self.scan(i, Some(dir), cross);
+        self.schedule(i, cross);
     }
 
     fn binary_collision(&mut self, i: usize, j: usize, t: f64) -> Result<(), EngineError> {
@@ -900,7 +980,7 @@ impl<const D: usize> EdEngine<D> {
         self.advance_particle(j, t);
         // Eq. (1) with k̂ from i to j; the TC rule of Sec. 2.4.
         let tc = self.config.contact_time;
-        let elastic = tc > 0.0 && (t - self.last_collision[i] < tc || t - self.last_collision[j] < tc);
+        let elastic = tc > 0.0 && self.history && (t - self.last_collision[i] < tc || t - self.last_collision[j] < tc);
         let r = if elastic { 1.0 } else { self.config.restitution };
         let r12 = self.pbox.minimum_image(self.body[j].x - self.body[i].x);
         let CollisionOutcome { dv } = collide(&r12, &self.body[i].v, &self.body[j].v, r, self.growth);
@@ -912,18 +992,20 @@ impl<const D: usize> EdEngine<D> {
             self.counters.tc_elastic += 1;
         }
         self.counters.collisions += 1;
-        for p in [i, j] {
-            if t - self.last_collision[p] < self.rapid_dt {
-                self.rapid[p] += 1;
-            } else {
-                self.rapid[p] = 0;
+        self.stamp[i] = self.stamp[i].wrapping_add(1);
+        self.stamp[j] = self.stamp[j].wrapping_add(1);
+        if self.history {
+            for p in [i, j] {
+                if t - self.last_collision[p] < self.rapid_dt {
+                    self.rapid[p] += 1;
+                } else {
+                    self.rapid[p] = 0;
+                }
+                self.last_collision[p] = t;
             }
-            self.last_collision[p] = t;
-            self.stamp[p] = self.stamp[p].wrapping_add(1);
-            self.count[self.id[p] as usize] += 1;
-        }
-        if self.rapid[i] >= RAPID_LIMIT || self.rapid[j] >= RAPID_LIMIT {
-            return Err(self.collapse_error(i, j, t));
+            if self.rapid[i] >= RAPID_LIMIT || self.rapid[j] >= RAPID_LIMIT {
+                return Err(self.collapse_error(i, j, t));
+            }
         }
         if self.counters.collisions.is_multiple_of(4096) {
             self.update_rapid_dt();
@@ -1026,8 +1108,8 @@ impl<const D: usize> Engine<D> for EdEngine<D> {
         self.counters.collisions
     }
 
-    fn particle_collisions(&self) -> &[u64] {
-        &self.count
+    fn particle_collisions(&self) -> Vec<u64> {
+        self.by_id(|i| u64::from(self.stamp[i]))
     }
 
     fn state(&self) -> State<D> {
@@ -1082,12 +1164,10 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
                 e.u32(p.stamp);
             });
         }
-        e.f64s(&self.cross_time);
-        e.bytes(&self.cross_dir);
+        e.u8(u8::from(self.history));
         e.f64s(&self.last_collision);
-        e.u32s(&self.rapid);
+        e.u32s(&self.rapid.iter().map(|&r| u32::from(r)).collect::<Vec<_>>());
         e.u32s(&self.id);
-        e.u64s(&self.count);
         e.vectors(&self.centre);
         // The members only: a list's slots past its count are never read.
         let lists: Vec<&[u32]> =
@@ -1124,8 +1204,12 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
         let stamp = d.u32s()?;
         let mut events = || d.seq(16, |d| Ok(Pending { time: d.f64()?, partner: d.u32()?, stamp: d.u32()? }));
         let (pending, runner_up) = (events()?, events()?);
-        let (cross_time, cross_dir) = (d.f64s()?, d.bytes()?.to_vec());
-        let (last_collision, rapid, id, count) = (d.f64s()?, d.u32s()?, d.u32s()?, d.u64s()?);
+        let history = match d.u8()? {
+            0 => false,
+            1 => true,
+            h => return Err(invalid(format!("history flag {h}"))),
+        };
+        let (last_collision, rapid, id) = (d.f64s()?, d.u32s()?, d.u32s()?);
         let centre = d.vectors()?;
         let lists = d.seq(8, |d| d.u32s())?;
         let head = d.u32s()?;
@@ -1138,16 +1222,20 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             ("stamps", stamp.len()),
             ("pending events", pending.len()),
             ("runner-up events", runner_up.len()),
-            ("crossing times", cross_time.len()),
-            ("crossing directions", cross_dir.len()),
-            ("last collision times", last_collision.len()),
-            ("rapid counts", rapid.len()),
             ("ids", id.len()),
-            ("collision counts", count.len()),
         ];
         if let Some((what, len)) = lengths.iter().find(|(_, len)| *len != n) {
             return Err(invalid(format!("{len} {what} for {n} particles")));
         }
+        let history_len = if history { n } else { 0 };
+        if last_collision.len() != history_len || rapid.len() != history_len {
+            return Err(invalid(format!(
+                "{} last collision times and {} rapid counts for {n} particles (history {history})",
+                last_collision.len(),
+                rapid.len()
+            )));
+        }
+        let rapid: Vec<u16> = rapid.iter().map(|&r| u16::try_from(r).unwrap_or(u16::MAX)).collect();
         let with_lists = strategy == Strategy::NeighbourLists;
         let list_len = if with_lists { n } else { 0 };
         if centre.len() != list_len || lists.len() != list_len {
@@ -1169,10 +1257,9 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             && body.iter().all(|b| particle(b.next) && (b.cell as usize) < head.len())
             && head.iter().all(|&j| particle(j))
             && pending.iter().chain(&runner_up).all(|p| particle(p.partner))
-            && cross_dir.iter().all(|&dir| (dir as usize) < 2 * D)
             && lists.iter().all(|l| l.len() <= MAX_NEIGHBOURS && l.iter().all(|&j| (j as usize) < n)))
         {
-            return Err(invalid("a particle, cell or direction index out of range".into()));
+            return Err(invalid("a particle or cell index out of range".into()));
         }
         let mut neighbours = vec![[NONE; MAX_NEIGHBOURS]; list_len];
         for (slot, l) in neighbours.iter_mut().zip(&lists) {
@@ -1190,12 +1277,10 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             stamp,
             pending,
             runner_up,
-            cross_time,
-            cross_dir,
+            history,
             last_collision,
             rapid,
             id,
-            count,
             next_resort,
             strategy,
             sigma_max,
@@ -1217,27 +1302,49 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
     }
 }
 
-/// Applies `order` (new position k takes old element `order[k]`) in place,
-/// cycle by cycle: no second copy of the array.
-fn permute<T: Copy>(v: &mut [T], order: &[u32], done: &mut [bool]) {
-    done.fill(false);
+/// Moves each element to its new index (old `p` to `new_of[p]`) in place,
+/// cycle by cycle: no second copy of the array. `done` has a bit per
+/// element.
+fn permute<T: Copy>(v: &mut [T], new_of: &[u32], done: &mut [u64]) {
+    done.fill(0);
     for start in 0..v.len() {
-        if done[start] {
+        if done[start / 64] >> (start % 64) & 1 == 1 {
             continue;
         }
-        let first = v[start];
-        let mut k = start;
+        let (mut carry, mut p) = (v[start], start);
         loop {
-            done[k] = true;
-            let from = order[k] as usize;
-            if from == start {
-                v[k] = first;
+            let q = new_of[p] as usize;
+            done[q / 64] |= 1 << (q % 64);
+            std::mem::swap(&mut v[q], &mut carry);
+            if q == start {
                 break;
             }
-            v[k] = v[from];
-            k = from;
+            p = q;
         }
     }
+}
+
+/// Calls `f` with every cell index (axis 0 fastest) of a box of `ncell`
+/// cells per side in Morton (Z) order: the order of the interleaved bits
+/// of the cell coordinates, axis 0 the lowest bit of each level.
+fn z_order<const D: usize>(ncell: usize, f: &mut impl FnMut(usize)) {
+    fn walk<const D: usize>(origin: [usize; D], size: usize, ncell: usize, f: &mut impl FnMut(usize)) {
+        if origin.iter().any(|&o| o >= ncell) {
+            return;
+        }
+        if size == 1 {
+            return f(origin.iter().rev().fold(0, |c, &o| c * ncell + o));
+        }
+        let half = size / 2;
+        for child in 0..1usize << D {
+            let mut o = origin;
+            for (k, ok) in o.iter_mut().enumerate() {
+                *ok += ((child >> k) & 1) * half;
+            }
+            walk(o, half, ncell, f);
+        }
+    }
+    walk([0; D], ncell.next_power_of_two(), ncell, f);
 }
 
 /// Keeps the two earliest collisions of a scan. The partner is not told: if
@@ -1264,4 +1371,58 @@ fn minimum_image(r: f64, half: f64, length: f64) -> f64 {
     let up = if r < -half { length } else { 0.0 };
     let down = if r > half { length } else { 0.0 };
     r + up - down
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The Morton code the cell order follows: bit `b` of coordinate `k`
+    /// at bit `D·b + k`.
+    fn morton<const D: usize>(c: [usize; D]) -> u64 {
+        let mut key = 0u64;
+        for bit in 0..10 {
+            for (k, ck) in c.iter().enumerate() {
+                key |= (((ck >> bit) & 1) as u64) << (D * bit + k);
+            }
+        }
+        key
+    }
+
+    fn z_order_is_sorted_morton<const D: usize>(ncell: usize) {
+        let mut walked = Vec::new();
+        z_order::<D>(ncell, &mut |c| walked.push(c));
+        let coords = |c: usize| -> [usize; D] { std::array::from_fn(|k| c / ncell.pow(k as u32) % ncell) };
+        let mut sorted: Vec<usize> = (0..ncell.pow(D as u32)).collect();
+        sorted.sort_by_key(|&c| morton(coords(c)));
+        assert_eq!(walked, sorted, "{D}D, {ncell} cells per side");
+    }
+
+    #[test]
+    fn cells_are_walked_in_morton_order() {
+        for ncell in [1, 2, 3, 4, 5, 7, 8, 13, 16, 33] {
+            z_order_is_sorted_morton::<2>(ncell);
+            z_order_is_sorted_morton::<3>(ncell);
+        }
+    }
+
+    #[test]
+    fn permute_moves_each_element_to_its_new_index() {
+        let mut x: u64 = 3;
+        for n in [1usize, 2, 63, 64, 65, 1000] {
+            // A random permutation (Fisher–Yates).
+            let mut new_of: Vec<u32> = (0..n as u32).collect();
+            for k in (1..n).rev() {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                new_of.swap(k, (x >> 33) as usize % (k + 1));
+            }
+            let old: Vec<u64> = (0..n as u64).map(|k| k * k + 7).collect();
+            let mut v = old.clone();
+            let mut done = vec![0u64; n.div_ceil(64)];
+            permute(&mut v, &new_of, &mut done);
+            for (p, &q) in new_of.iter().enumerate() {
+                assert_eq!(v[q as usize], old[p], "n = {n}");
+            }
+        }
+    }
 }

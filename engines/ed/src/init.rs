@@ -65,7 +65,8 @@ pub fn initial_state<const D: usize>(
         prep.compressed_from = Some(scene.volume_fraction * (sigma0 / sigma).powi(D as i32));
         state = compress(state, sigma0, scene, elastic)?;
     }
-    let mut ed = EdEngine::new(&state, elastic)?;
+    // The engines take the state and give it back: a large gas is held once.
+    let mut ed = EdEngine::from_state(state, elastic)?;
     let total = prep.thermalize_collisions;
     let chunks = 100u64;
     for k in 1..=chunks {
@@ -74,7 +75,7 @@ pub fn initial_state<const D: usize>(
             return Err(EngineError::Stopped);
         }
     }
-    let mut out = ed.state();
+    let mut out = ed.into_state();
     restore_temperature(&mut out, scene.temperature);
     out.time = 0.0;
     out.meta = vec![
@@ -101,7 +102,7 @@ fn compress<const D: usize>(
     let speed = (scene.temperature / scene.mass).sqrt();
     let growth = GROWTH_RATE * speed;
     let t_end = (sigma - sigma0) / growth;
-    let mut ed = EdEngine::with_growth(&state, elastic, sigma0, growth)?;
+    let mut ed = EdEngine::from_state_with_growth(state, elastic, sigma0, growth)?;
     let jam = JAM_COLLISIONS * scene.particles as u64;
     let jammed = |ed: &EdEngine<D>| {
         let nu = scene.volume_fraction * (ed.diameter() / sigma).powi(D as i32);
@@ -133,12 +134,13 @@ fn compress<const D: usize>(
     }
     // The last slice overshoots t_end a little, so the spheres are slightly
     // larger than σ: shrinking them back to σ cannot create an overlap.
-    let mut s = ed.state();
+    let time = ed.time();
+    let mut s = ed.into_state();
     s.diameter = s.diameter.min(sigma);
     let overlap = s.max_overlap();
     if overlap > 1e-9 {
         return Err(EngineError::Unphysical {
-            time: ed.time(),
+            time,
             detail: format!("compression left an overlap of {overlap:.3e} σ"),
         });
     }

@@ -97,6 +97,11 @@ impl Calendar {
         for i in 0..self.key.len() {
             self.key[i] = key(i);
         }
+        self.rebucket(now);
+    }
+
+    /// [`Self::rebuild`] from the keys as they are (see [`Self::keys_mut`]).
+    pub fn rebucket(&mut self, now: f64) {
         // Each particle's next event lies on average `mean(key − now)`
         // ahead, so the gas has about `live / mean(key − now)` events per
         // unit time (fewer than happen: predictions get superseded; the
@@ -110,6 +115,19 @@ impl Calendar {
         }
         let live = live.max(1) as f64;
         self.reorigin(now, EVENTS_PER_BUCKET * sum / (live * live));
+    }
+
+    /// The keys, to be set or permuted in place before [`Self::rebucket`];
+    /// the buckets are inconsistent until then.
+    pub fn keys_mut(&mut self) -> &mut [f64] {
+        &mut self.key
+    }
+
+    /// Bytes held on the heap.
+    pub fn heap_bytes(&self) -> usize {
+        8 * self.key.capacity()
+            + 4 * (self.place.capacity() + self.next.capacity() + self.prev.capacity() + self.heads.capacity())
+            + std::mem::size_of::<Entry>() * self.heap.capacity()
     }
 
     /// Re-buckets every event with the origin at `now` and bucket `width`.

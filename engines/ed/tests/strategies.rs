@@ -71,12 +71,34 @@ fn same_start_same_numbers_through_re_sorting() {
         assert_eq!(sa.positions, sb.positions);
         assert_eq!(sa.velocities, sb.velocities);
         assert_eq!(a.particle_collisions(), b.particle_collisions());
-        assert_eq!(a.last_collision_times(), b.last_collision_times());
         // The caller's order survives the re-sorting: each particle has
         // diffused about a diameter from its start (20 free paths of 0.23σ),
         // while shuffled ids would put it half a box (8σ) away on average.
         let moved = sa.positions.iter().zip(&s0.positions).map(|(x, x0)| sa.pbox.minimum_image(x - x0).norm());
         let mean = moved.sum::<f64>() / 1000.0;
         assert!(mean < 3.0, "mean displacement {mean}");
+    }
+}
+
+/// The engine that takes the state (and gives it back) runs the same gas as
+/// the one that copies it: same collisions, same numbers, and the state it
+/// returns is the one `state()` shows.
+#[test]
+fn an_engine_taking_the_state_runs_the_same_gas() {
+    for (nu, r, tc) in [(0.25, 1.0, 0.0), (0.5, 0.8, 1e-3)] {
+        let scene = common::scene(3, 1000, nu, r, 9, 10.0);
+        let s0 = common::start::<3>(&scene);
+        let config = EdConfig { restitution: r, contact_time: tc };
+        let mut a = EdEngine::new(&s0, config).unwrap();
+        let mut b = EdEngine::from_state(s0.clone(), config).unwrap();
+        a.advance(Target::Collisions(20_000)).unwrap();
+        b.advance(Target::Collisions(20_000)).unwrap();
+        assert_eq!(a.counters(), b.counters());
+        assert_eq!(a.particle_collisions(), b.particle_collisions());
+        assert_eq!(a.particle_collisions().iter().sum::<u64>(), 2 * 20_000);
+        let (sa, sb) = (a.state(), b.into_state());
+        assert_eq!(sa.positions, sb.positions);
+        assert_eq!(sa.velocities, sb.velocities);
+        assert_eq!((sa.time, sa.diameter), (sb.time, sb.diameter));
     }
 }

@@ -1033,8 +1033,8 @@ impl<const D: usize> Engine<D> for MdEngine<D> {
         self.collisions
     }
 
-    fn particle_collisions(&self) -> &[u64] {
-        &self.particle_collisions
+    fn particle_collisions(&self) -> Vec<u64> {
+        self.particle_collisions.clone()
     }
 
     fn state(&self) -> State<D> {

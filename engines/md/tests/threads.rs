@@ -53,7 +53,7 @@ fn run<const D: usize>(threads: usize, n: usize, nu: f64, steps: u64) -> Fingerp
             cells: md.cells_per_side().pow(D as u32),
             collisions: md.collisions(),
             open_contacts: md.open_contacts(),
-            particle_collisions: md.particle_collisions().to_vec(),
+            particle_collisions: md.particle_collisions(),
             positions: bits(md.positions()),
             velocities: bits(md.velocities()),
             forces: bits(md.forces()),
