@@ -70,6 +70,14 @@ struct Pending {
 
 const NO_EVENT: Pending = Pending { time: f64::INFINITY, partner: NONE, stamp: 0 };
 
+/// A particle's best predicted collision and the runner-up, aligned so that
+/// the pair never straddles two cache lines.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
+struct Events([Pending; 2]);
+
+const NO_EVENTS: Events = Events([NO_EVENT; 2]);
+
 /// Parameters of the collision rule.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EdConfig {
@@ -110,12 +118,12 @@ pub struct EdEngine<const D: usize> {
     /// Collisions of this particle (wrapping at 2^32): the validity stamp
     /// of predictions, and the per-particle collision count.
     stamp: Vec<u32>,
-    pending: Vec<Pending>,
-    /// The second-best collision of the same scan: when the best goes
-    /// stale and this partner has not collided since, it is the next event
-    /// without a new scan (every pair with a partner that did collide was
-    /// seen by that partner's own scan).
-    runner_up: Vec<Pending>,
+    /// The best predicted collision and the second best of the same scan
+    /// (one cache line holds both, read and written together): when the
+    /// best goes stale and the runner-up's partner has not collided since,
+    /// it is the next event without a new scan (every pair with a partner
+    /// that did collide was seen by that partner's own scan).
+    events: Vec<Events>,
     // The next cell crossing (or shell exit) is not kept: the calendar holds
     // the earlier of it and the pending collision, and `crossing` gives it
     // again to the last bit from the unchanged body.
@@ -188,8 +196,7 @@ impl<const D: usize> EdEngine<D> {
     /// The engine's state, freeing the event data before the state's arrays
     /// are allocated (see [`Self::from_state`]).
     pub fn into_state(mut self) -> State<D> {
-        self.pending = Vec::new();
-        self.runner_up = Vec::new();
+        self.events = Vec::new();
         self.stamp = Vec::new();
         self.last_collision = Vec::new();
         self.rapid = Vec::new();
@@ -209,8 +216,7 @@ impl<const D: usize> EdEngine<D> {
         }
         b(&self.body)
             + b(&self.stamp)
-            + b(&self.pending)
-            + b(&self.runner_up)
+            + b(&self.events)
             + b(&self.last_collision)
             + b(&self.rapid)
             + b(&self.id)
@@ -268,8 +274,7 @@ impl<const D: usize> EdEngine<D> {
             t_ref: frame.time,
             body,
             stamp: vec![0; n],
-            pending: vec![NO_EVENT; n],
-            runner_up: vec![NO_EVENT; n],
+            events: vec![NO_EVENTS; n],
             history,
             last_collision: vec![f64::NEG_INFINITY; per_particle(n)],
             rapid: vec![0; per_particle(n)],
@@ -505,8 +510,7 @@ impl<const D: usize> EdEngine<D> {
                 rank(&mut first, &mut second, now + pair_time_or_inf(&r12, &v12, sigma), j, &self.stamp);
             }
         }
-        self.pending[i] = first;
-        self.runner_up[i] = second;
+        self.events[i] = Events([first, second]);
     }
 
     pub fn config(&self) -> EdConfig {
@@ -639,7 +643,7 @@ impl<const D: usize> EdEngine<D> {
         });
         // Every particle is in one cell's list (else `permute` would not end).
         assert_eq!(next as usize, n, "cell lists out of step with the particles");
-        for p in self.pending.iter_mut().chain(self.runner_up.iter_mut()) {
+        for p in self.events.iter_mut().flat_map(|e| e.0.iter_mut()) {
             if p.partner != NONE {
                 p.partner = new_of[p.partner as usize];
             }
@@ -652,10 +656,8 @@ impl<const D: usize> EdEngine<D> {
         let mut done = vec![0u64; n.div_ceil(64)];
         permute(&mut self.body, &new_of, &mut done);
         permute(&mut self.stamp, &new_of, &mut done);
-        permute(&mut self.pending, &new_of, &mut done);
-        permute(&mut self.runner_up, &new_of, &mut done);
+        permute(&mut self.events, &new_of, &mut done);
         permute(&mut self.id, &new_of, &mut done);
-        permute(self.queue.keys_mut(), &new_of, &mut done);
         if self.history {
             permute(&mut self.last_collision, &new_of, &mut done);
             permute(&mut self.rapid, &new_of, &mut done);
@@ -665,6 +667,7 @@ impl<const D: usize> EdEngine<D> {
             permute(&mut self.neighbours, &new_of, &mut done);
             permute(&mut self.n_neighbours, &new_of, &mut done);
         }
+        self.queue.renumber(self.time, &new_of, &mut done);
         drop(new_of);
         self.head.fill(NONE);
         // Backwards, so that each cell's list runs in increasing index.
@@ -672,7 +675,6 @@ impl<const D: usize> EdEngine<D> {
             let c = self.body[i].cell as usize;
             self.insert(i, c);
         }
-        self.queue.rebucket(self.time);
         self.next_resort = self.counters.collisions + RESORT_COLLISIONS_PER_PARTICLE * n as u64 / 2;
     }
 
@@ -710,12 +712,11 @@ impl<const D: usize> EdEngine<D> {
 
     fn predict_all(&mut self) {
         let n = self.body.len();
-        self.pending.fill(NO_EVENT);
-        self.runner_up.fill(NO_EVENT);
+        self.events.fill(NO_EVENTS);
         for i in 0..n {
             let (cross, _) = self.crossing(i);
             self.scan(i, None, cross);
-            self.queue.keys_mut()[i] = self.pending[i].time.min(cross);
+            self.queue.set_key(i, self.events[i].0[0].time.min(cross));
         }
         // Bucket width from the new event times.
         self.queue.rebucket(self.time);
@@ -725,7 +726,7 @@ impl<const D: usize> EdEngine<D> {
     /// next crossing `cross`, whichever comes first.
     #[inline(always)]
     fn schedule(&mut self, i: usize, cross: f64) {
-        let t = self.pending[i].time.min(cross);
+        let t = self.events[i].0[0].time.min(cross);
         self.queue.update(i, t);
     }
 
@@ -805,7 +806,7 @@ impl<const D: usize> EdEngine<D> {
             }
             stride *= ncell;
         }
-        let (mut first, mut second) = (self.pending[i], self.runner_up[i]);
+        let Events([mut first, mut second]) = self.events[i];
         let (body, head, stamp) = (&self.body, &self.head, &self.stamp);
         let mut visit = |c: usize, xs: Vector<D>| {
             let mut j = head[c];
@@ -844,8 +845,7 @@ impl<const D: usize> EdEngine<D> {
                 }
             }
         }
-        self.pending[i] = first;
-        self.runner_up[i] = second;
+        self.events[i] = Events([first, second]);
     }
 
     /// [`Self::scan`] for a box that is one cell: every particle, at the
@@ -855,7 +855,7 @@ impl<const D: usize> EdEngine<D> {
         let xi = self.position_at(i, now);
         let vi = self.body[i].v;
         let sigma = self.sigma_at(now);
-        let (mut first, mut second) = (self.pending[i], self.runner_up[i]);
+        let Events([mut first, mut second]) = self.events[i];
         let (half, length) = (0.5 * self.length, self.length);
         let mut j = self.head[0];
         while j != NONE {
@@ -878,14 +878,12 @@ impl<const D: usize> EdEngine<D> {
                 .fold(f64::INFINITY, f64::min);
             rank(&mut first, &mut second, now + t, ju as u32, &self.stamp);
         }
-        self.pending[i] = first;
-        self.runner_up[i] = second;
+        self.events[i] = Events([first, second]);
     }
 
     /// Forgets `i`'s collision prediction and finds its next events anew.
     fn repredict(&mut self, i: usize) {
-        self.pending[i] = NO_EVENT;
-        self.runner_up[i] = NO_EVENT;
+        self.events[i] = NO_EVENTS;
         self.advance_particle(i, self.time);
         let (cross, _) = self.crossing(i);
         self.scan(i, None, cross);
@@ -900,7 +898,7 @@ impl<const D: usize> EdEngine<D> {
             return Ok(false);
         }
         self.queue.taken();
-        let ev = self.pending[i];
+        let Events([ev, next]) = self.events[i];
         // Earlier than the pending collision (or none): the crossing. At a
         // tie the collision goes first; its repredictions find the crossing
         // due at once.
@@ -915,10 +913,8 @@ impl<const D: usize> EdEngine<D> {
         let j = ev.partner as usize;
         if ev.stamp != self.stamp[j] {
             self.counters.stale += 1;
-            let next = self.runner_up[i];
             if next.partner != NONE && next.stamp == self.stamp[next.partner as usize] {
-                self.pending[i] = next;
-                self.runner_up[i] = NO_EVENT;
+                self.events[i] = Events([next, NO_EVENT]);
                 let (cross, _) = self.crossing(i);
                 self.schedule(i, cross);
             } else {
@@ -1157,8 +1153,10 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             e.u32(b.cell);
         });
         e.u32s(&self.stamp);
-        for events in [&self.pending, &self.runner_up] {
-            e.seq(events, |e, p| {
+        // The best events, then the runner-ups.
+        for k in 0..2 {
+            let events: Vec<Pending> = self.events.iter().map(|e| e.0[k]).collect();
+            e.seq(&events, |e, p| {
                 e.f64(p.time);
                 e.u32(p.partner);
                 e.u32(p.stamp);
@@ -1275,8 +1273,7 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             t_ref,
             body,
             stamp,
-            pending,
-            runner_up,
+            events: pending.into_iter().zip(runner_up).map(|(a, b)| Events([a, b])).collect(),
             history,
             last_collision,
             rapid,
@@ -1305,7 +1302,7 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
 /// Moves each element to its new index (old `p` to `new_of[p]`) in place,
 /// cycle by cycle: no second copy of the array. `done` has a bit per
 /// element.
-fn permute<T: Copy>(v: &mut [T], new_of: &[u32], done: &mut [u64]) {
+pub(crate) fn permute<T: Copy>(v: &mut [T], new_of: &[u32], done: &mut [u64]) {
     done.fill(0);
     for start in 0..v.len() {
         if done[start / 64] >> (start % 64) & 1 == 1 {

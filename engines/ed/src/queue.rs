@@ -42,13 +42,20 @@ impl Ord for Entry {
     }
 }
 
+/// One particle's key and links in its bucket's list: one cache line
+/// access for the three (the place stays apart: 16 bytes, not 24).
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    key: f64,
+    next: u32,
+    prev: u32,
+}
+
 pub struct Calendar {
-    key: Vec<f64>,
+    node: Vec<Node>,
     /// Where each particle's event is: a bucket of the ring, the overflow
     /// list (`nb`), the heap, or nowhere; with links in its bucket's list.
     place: Vec<u32>,
-    next: Vec<u32>,
-    prev: Vec<u32>,
     /// List heads: `nb` ring buckets, then the overflow list.
     heads: Vec<u32>,
     nb: usize,
@@ -70,10 +77,8 @@ impl Calendar {
     pub fn new(n: usize) -> Self {
         let nb = (n / 2).next_power_of_two().max(16);
         Self {
-            key: vec![f64::INFINITY; n],
+            node: vec![Node { key: f64::INFINITY, next: NOWHERE, prev: NOWHERE }; n],
             place: vec![NOWHERE; n],
-            next: vec![NOWHERE; n],
-            prev: vec![NOWHERE; n],
             heads: vec![NOWHERE; nb + 1],
             nb,
             origin: 0.0,
@@ -88,14 +93,14 @@ impl Calendar {
     }
 
     pub fn key(&self, i: usize) -> f64 {
-        self.key[i]
+        self.node[i].key
     }
 
     /// Sets every key from `key` and chooses the width from them, with the
     /// origin at `now`: O(N).
     pub fn rebuild(&mut self, now: f64, mut key: impl FnMut(usize) -> f64) {
-        for i in 0..self.key.len() {
-            self.key[i] = key(i);
+        for i in 0..self.node.len() {
+            self.node[i].key = key(i);
         }
         self.rebucket(now);
     }
@@ -107,7 +112,7 @@ impl Calendar {
         // unit time (fewer than happen: predictions get superseded; the
         // first turn of the ring corrects it).
         let (mut sum, mut live) = (0.0, 0usize);
-        for &k in &self.key {
+        for k in self.node.iter().map(|n| n.key) {
             if k.is_finite() {
                 sum += (k - now).max(0.0);
                 live += 1;
@@ -117,16 +122,23 @@ impl Calendar {
         self.reorigin(now, EVENTS_PER_BUCKET * sum / (live * live));
     }
 
-    /// The keys, to be set or permuted in place before [`Self::rebucket`];
-    /// the buckets are inconsistent until then.
-    pub fn keys_mut(&mut self) -> &mut [f64] {
-        &mut self.key
+    /// Sets `i`'s key without bucketing it: for setting every key before
+    /// [`Self::rebucket`] (the buckets are inconsistent until then).
+    pub fn set_key(&mut self, i: usize, t: f64) {
+        self.node[i].key = t;
+    }
+
+    /// Moves each particle's key to its new index (old `p` to `new_of[p]`,
+    /// see `engine::permute`) and re-buckets with the origin at `now`.
+    pub fn renumber(&mut self, now: f64, new_of: &[u32], done: &mut [u64]) {
+        crate::engine::permute(&mut self.node, new_of, done);
+        self.rebucket(now);
     }
 
     /// Bytes held on the heap.
     pub fn heap_bytes(&self) -> usize {
-        8 * self.key.capacity()
-            + 4 * (self.place.capacity() + self.next.capacity() + self.prev.capacity() + self.heads.capacity())
+        std::mem::size_of::<Node>() * self.node.capacity()
+            + 4 * (self.place.capacity() + self.heads.capacity())
             + std::mem::size_of::<Entry>() * self.heap.capacity()
     }
 
@@ -142,10 +154,10 @@ impl Calendar {
         self.heap.clear();
         self.heads.fill(NOWHERE);
         self.place.fill(NOWHERE);
-        for i in 0..self.key.len() {
-            let k = self.key[i];
+        for i in 0..self.node.len() {
+            let k = self.node[i].key;
             if k.is_finite() {
-                self.key[i] = f64::INFINITY;
+                self.node[i].key = f64::INFINITY;
                 self.update(i, k);
             }
         }
@@ -161,10 +173,10 @@ impl Calendar {
     #[inline(always)]
     fn link(&mut self, i: usize, list: usize) {
         let h = self.heads[list];
-        self.next[i] = h;
-        self.prev[i] = NOWHERE;
+        self.node[i].next = h;
+        self.node[i].prev = NOWHERE;
         if h != NOWHERE {
-            self.prev[h as usize] = i as u32;
+            self.node[h as usize].prev = i as u32;
         }
         self.heads[list] = i as u32;
         self.place[i] = list as u32;
@@ -172,21 +184,21 @@ impl Calendar {
 
     #[inline(always)]
     fn unlink(&mut self, i: usize) {
-        let (p, n) = (self.prev[i], self.next[i]);
+        let Node { prev: p, next: n, .. } = self.node[i];
         if p != NOWHERE {
-            self.next[p as usize] = n;
+            self.node[p as usize].next = n;
         } else {
             self.heads[self.place[i] as usize] = n;
         }
         if n != NOWHERE {
-            self.prev[n as usize] = p;
+            self.node[n as usize].prev = p;
         }
     }
 
     /// Sets the key of particle `i` (∞: no event).
     #[inline]
     pub fn update(&mut self, i: usize, t: f64) {
-        let old = self.key[i];
+        let old = self.node[i].key;
         if t == old {
             return;
         }
@@ -199,7 +211,7 @@ impl Calendar {
         if old.is_finite() {
             self.live -= 1;
         }
-        self.key[i] = t;
+        self.node[i].key = t;
         if !t.is_finite() {
             self.place[i] = NOWHERE;
             return;
@@ -222,7 +234,7 @@ impl Calendar {
         loop {
             while let Some(&Entry(t, i)) = self.heap.peek() {
                 let iu = i as usize;
-                if self.place[iu] == IN_HEAP && self.key[iu] == t {
+                if self.place[iu] == IN_HEAP && self.node[iu].key == t {
                     return (iu, t);
                 }
                 self.heap.pop();
@@ -254,9 +266,9 @@ impl Calendar {
             let mut j = std::mem::replace(&mut self.heads[self.nb], NOWHERE);
             while j != NOWHERE {
                 let ju = j as usize;
-                j = self.next[ju];
-                let t = self.key[ju];
-                self.key[ju] = f64::INFINITY;
+                j = self.node[ju].next;
+                let t = self.node[ju].key;
+                self.node[ju].key = f64::INFINITY;
                 self.live -= 1;
                 self.update(ju, t);
             }
@@ -265,8 +277,8 @@ impl Calendar {
         let mut j = std::mem::replace(&mut self.heads[list], NOWHERE);
         while j != NOWHERE {
             let ju = j as usize;
-            j = self.next[ju];
-            self.heap.push(Entry(self.key[ju], ju as u32));
+            j = self.node[ju].next;
+            self.heap.push(Entry(self.node[ju].key, ju as u32));
             self.place[ju] = IN_HEAP;
         }
     }
@@ -280,10 +292,10 @@ impl Calendar {
     /// Every field as it is (a checkpoint). The heap is written in its own
     /// layout, stale entries included, and comes back in that layout.
     pub fn save(&self, e: &mut Enc) {
-        e.f64s(&self.key);
+        e.f64s(&self.node.iter().map(|n| n.key).collect::<Vec<_>>());
         e.u32s(&self.place);
-        e.u32s(&self.next);
-        e.u32s(&self.prev);
+        e.u32s(&self.node.iter().map(|n| n.next).collect::<Vec<_>>());
+        e.u32s(&self.node.iter().map(|n| n.prev).collect::<Vec<_>>());
         e.u32s(&self.heads);
         for x in [self.origin, self.width, self.inv_width] {
             e.f64(x);
@@ -329,7 +341,8 @@ impl Calendar {
         }
         // `From<Vec>` leaves a valid heap's layout as it is.
         let heap = BinaryHeap::from(heap);
-        Ok(Self { key, place, next, prev, heads, nb, origin, width, inv_width, cur, turn_start, popped, heap, live })
+        let node = key.iter().zip(&next).zip(&prev).map(|((&key, &next), &prev)| Node { key, next, prev }).collect();
+        Ok(Self { node, place, heads, nb, origin, width, inv_width, cur, turn_start, popped, heap, live })
     }
 }
 
