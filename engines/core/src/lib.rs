@@ -23,3 +23,9 @@ pub use engine::{Engine, EngineError, Target};
 pub use geometry::PeriodicBox;
 pub use scene::{Scene, SceneError};
 pub use state::State;
+
+/// Bytes a vector holds on the heap (its capacity), for the engines'
+/// memory figures.
+pub fn heap_bytes<T>(v: &Vec<T>) -> usize {
+    v.capacity() * std::mem::size_of::<T>()
+}

@@ -176,13 +176,19 @@ mod tests {
         assert_eq!(pair_time(&r12, &Vector::<3>::new(-1e-18, 1.0, 0.0), 1.0, 0.0), None);
     }
 
-    #[test]
-    fn branchless_time_equals_pair_time() {
-        let mut x: u64 = 5;
-        let mut u = || {
+    /// Uniform numbers in [−1, 1) from a fixed seed (an LCG: enough for
+    /// drawing test pairs, and the same on every machine).
+    fn uniform(seed: u64) -> impl FnMut() -> f64 {
+        let mut x = seed;
+        move || {
             x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        }
+    }
+
+    #[test]
+    fn branchless_time_equals_pair_time() {
+        let mut u = uniform(5);
         for _ in 0..100_000 {
             let r = Vector::<3>::new(1.6 * u(), 1.6 * u(), 1.6 * u());
             let v = Vector::<3>::new(u(), u(), u());
@@ -196,11 +202,7 @@ mod tests {
 
     #[test]
     fn too_late_never_rejects_an_earlier_contact() {
-        let mut x: u64 = 7;
-        let mut u = || {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut u = uniform(7);
         let mut rejected = 0;
         for _ in 0..200_000 {
             let r = Vector::<3>::new(1.6 * u(), 1.6 * u(), 1.6 * u());

@@ -211,9 +211,7 @@ impl<const D: usize> EdEngine<D> {
     /// Bytes the engine holds on the heap (capacities), for the benchmark's
     /// memory per particle.
     pub fn heap_bytes(&self) -> usize {
-        fn b<T>(v: &Vec<T>) -> usize {
-            v.capacity() * std::mem::size_of::<T>()
-        }
+        use hardsoft_core::heap_bytes as b;
         b(&self.body)
             + b(&self.stamp)
             + b(&self.events)
@@ -1233,7 +1231,9 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
                 rapid.len()
             )));
         }
-        let rapid: Vec<u16> = rapid.iter().map(|&r| u16::try_from(r).unwrap_or(u16::MAX)).collect();
+        let Ok(rapid) = rapid.iter().map(|&r| u16::try_from(r)).collect::<Result<Vec<u16>, _>>() else {
+            return Err(invalid("a rapid-collision count beyond 65535".into()));
+        };
         let with_lists = strategy == Strategy::NeighbourLists;
         let list_len = if with_lists { n } else { 0 };
         if centre.len() != list_len || lists.len() != list_len {

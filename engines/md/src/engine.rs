@@ -632,9 +632,7 @@ impl<const D: usize> MdEngine<D> {
     /// Bytes the engine holds on the heap (the capacities of its buffers;
     /// the small fixed-size parts left out).
     pub fn heap_bytes(&self) -> usize {
-        fn b<T>(v: &Vec<T>) -> usize {
-            v.capacity() * std::mem::size_of::<T>()
-        }
+        use hardsoft_core::heap_bytes as b;
         let blocks: usize = self.block_contacts.iter().map(|(c, _)| b(c)).sum();
         b(&self.x)
             + b(&self.v)

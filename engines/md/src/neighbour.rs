@@ -150,9 +150,7 @@ impl<const D: usize> Builder<D> {
 
     /// Bytes of the grid and the build's scratch space.
     pub fn heap_bytes(&self) -> usize {
-        fn b<T>(v: &Vec<T>) -> usize {
-            v.capacity() * std::mem::size_of::<T>()
-        }
+        use hardsoft_core::heap_bytes as b;
         let blocks: usize = self.blocks.iter().map(|(c, p)| b(c) + b(p)).sum();
         b(&self.forward)
             + b(&self.forward_delta)
