@@ -4,7 +4,7 @@
 use hardsoft_core::Vector;
 
 /// `(1e-13)²`: below this `b² / (r² v²)` the approach is round-off.
-const ROUND_OFF_APPROACH: f64 = 1e-26;
+pub(crate) const ROUND_OFF_APPROACH: f64 = 1e-26;
 
 /// Time from now until `|r12 + v12 t| = σ + g t`, with `r12 = r2 − r1`,
 /// `v12 = v2 − v1` (minimum image) and diameter growth rate `g` (zero except
@@ -113,6 +113,36 @@ pub fn pair_time_or_inf<const D: usize>(r12: &Vector<D>, v12: &Vector<D>, sigma:
     }
 }
 
+/// [`pair_time_or_inf`] for `L` pairs at once, component `k` of pair `l`
+/// in `r12[k][l]` and `v12[k][l]`: the same operations in the same order,
+/// so the same times to the last bit, laid out for the compiler to compute
+/// all lanes in vector registers, square root and division included. A
+/// list scan then pays neither a branch per pair nor a misprediction on
+/// whether a pair approaches.
+#[inline(always)]
+pub fn pair_times_or_inf<const D: usize, const L: usize>(
+    r12: &[[f64; L]; D],
+    v12: &[[f64; L]; D],
+    sigma: f64,
+) -> [f64; L] {
+    let mut out = [0.0; L];
+    for l in 0..L {
+        // The dot products summed left to right, as nalgebra's for D ≤ 3.
+        let (mut b, mut r2, mut v2) = (r12[0][l] * v12[0][l], r12[0][l] * r12[0][l], v12[0][l] * v12[0][l]);
+        for k in 1..D {
+            b += r12[k][l] * v12[k][l];
+            r2 += r12[k][l] * r12[k][l];
+            v2 += v12[k][l] * v12[k][l];
+        }
+        let c = r2 - sigma * sigma;
+        let disc = b * b - v2 * c;
+        let approaching = b < 0.0 && b * b >= ROUND_OFF_APPROACH * r2 * v2;
+        let t = if c <= 0.0 { 0.0 } else { c / (disc.max(0.0).sqrt() - b) };
+        out[l] = if approaching && (c <= 0.0 || disc >= 0.0) { t } else { f64::INFINITY };
+    }
+    out
+}
+
 /// The velocity change of a collision.
 pub struct CollisionOutcome<const D: usize> {
     /// Subtract from particle 1, add to particle 2.
@@ -133,6 +163,17 @@ pub fn collide<const D: usize>(
     let k = r12 / r12.norm();
     let q = k.dot(&(v1 - v2));
     CollisionOutcome { dv: k * (0.5 * (1.0 + restitution) * q + growth) }
+}
+
+/// Uniform numbers in [−1, 1) from a fixed seed (an LCG: enough for
+/// drawing test pairs, and the same on every machine).
+#[cfg(test)]
+pub(crate) fn uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut x = seed;
+    move || {
+        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
 }
 
 #[cfg(test)]
@@ -176,16 +217,6 @@ mod tests {
         assert_eq!(pair_time(&r12, &Vector::<3>::new(-1e-18, 1.0, 0.0), 1.0, 0.0), None);
     }
 
-    /// Uniform numbers in [−1, 1) from a fixed seed (an LCG: enough for
-    /// drawing test pairs, and the same on every machine).
-    fn uniform(seed: u64) -> impl FnMut() -> f64 {
-        let mut x = seed;
-        move || {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        }
-    }
-
     #[test]
     fn branchless_time_equals_pair_time() {
         let mut u = uniform(5);
@@ -198,6 +229,39 @@ mod tests {
         let touching = Vector::<3>::new(0.999, 0.0, 0.0);
         assert_eq!(pair_time_or_inf(&touching, &Vector::<3>::new(-1.0, 0.0, 0.0), 1.0), 0.0);
         assert_eq!(pair_time_or_inf(&touching, &Vector::<3>::new(1.0, 0.0, 0.0), 1.0), f64::INFINITY);
+    }
+
+    #[test]
+    fn lane_times_equal_pair_time() {
+        let mut u = uniform(11);
+        for _ in 0..20_000 {
+            let mut r = [[0.0; 8]; 3];
+            let mut v = [[0.0; 8]; 3];
+            for l in 0..8 {
+                for k in 0..3 {
+                    r[k][l] = 1.6 * u();
+                    v[k][l] = u();
+                }
+            }
+            // Touching, approaching and receding lanes too.
+            r[0][3] = 0.999;
+            (r[1][3], r[2][3], v[0][3]) = (0.0, 0.0, -1.0);
+            (r[0][5], r[1][5], r[2][5]) = (0.999, 0.0, 0.0);
+            let times = pair_times_or_inf(&r, &v, 1.0);
+            for l in 0..8 {
+                let rl = Vector::<3>::new(r[0][l], r[1][l], r[2][l]);
+                let vl = Vector::<3>::new(v[0][l], v[1][l], v[2][l]);
+                assert_eq!(times[l].to_bits(), pair_time_or_inf(&rl, &vl, 1.0).to_bits(), "{rl:?} {vl:?}");
+            }
+            let r2 = [r[0], r[1]];
+            let v2 = [v[0], v[1]];
+            let times = pair_times_or_inf(&r2, &v2, 1.0);
+            for l in 0..8 {
+                let rl = Vector::<2>::new(r[0][l], r[1][l]);
+                let vl = Vector::<2>::new(v[0][l], v[1][l]);
+                assert_eq!(times[l].to_bits(), pair_time_or_inf(&rl, &vl, 1.0).to_bits(), "{rl:?} {vl:?}");
+            }
+        }
     }
 
     #[test]

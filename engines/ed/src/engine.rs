@@ -5,7 +5,9 @@
 //! invalidation by collision counters, particle-local clocks, particles
 //! re-sorted in space now and then (the caller's order is kept outside).
 
-use crate::collision::{collide, pair_time, pair_time_or_inf, pair_time_within, too_late, CollisionOutcome};
+use crate::collision::{
+    collide, pair_time, pair_time_or_inf, pair_time_within, pair_times_or_inf, CollisionOutcome, ROUND_OFF_APPROACH,
+};
 use crate::queue::Calendar;
 use hardsoft_core::{Checkpoint, CheckpointError, Dec, Enc, Engine, EngineError, PeriodicBox, State, Target, Vector};
 
@@ -27,6 +29,8 @@ const RESORT_COLLISIONS_PER_PARTICLE: u64 = 8;
 /// whose list centre lies within `σ (1 + SHELL)`, and is rebuilt when its
 /// particle has moved `σ SHELL / 2` from its centre (EDMD's "Single" scheme).
 const SHELL: f64 = 0.5;
+/// Pairs per step of the branch-free list scan (one AVX-512 register).
+const LANES: usize = 8;
 /// Capacity of one neighbour list; a denser packing than ever fits (about
 /// 20 at random close packing) switches the run back to cells.
 const MAX_NEIGHBOURS: usize = 32;
@@ -57,6 +61,48 @@ struct Body<const D: usize> {
     t: f64,
     next: u32,
     cell: u32,
+}
+
+/// One particle's neighbour list: the centre it was built around, the
+/// count and the members, together (160 bytes) so that a scan, a shell exit
+/// or a removal reads one or two cache lines, not three arrays.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
+struct List<const D: usize> {
+    centre: Vector<D>,
+    len: u32,
+    members: [u32; MAX_NEIGHBOURS],
+}
+
+impl<const D: usize> List<D> {
+    /// Appends `j`; false when the list is full.
+    #[inline(always)]
+    fn push(&mut self, j: u32) -> bool {
+        let n = self.len as usize;
+        if n == MAX_NEIGHBOURS {
+            return false;
+        }
+        self.members[n] = j;
+        self.len += 1;
+        true
+    }
+
+    /// Removes `j` if present, the last member taking its slot. All slots
+    /// are compared at once (a vector compare), the first match below the
+    /// count taken.
+    #[inline(always)]
+    fn remove(&mut self, j: u32) {
+        let mut found = 0u32;
+        for (k, &m) in self.members.iter().enumerate() {
+            found |= u32::from(m == j) << k;
+        }
+        found &= ((1u64 << self.len) - 1) as u32;
+        if found != 0 {
+            let last = self.len as usize - 1;
+            self.members[found.trailing_zeros() as usize] = self.members[last];
+            self.len -= 1;
+        }
+    }
 }
 
 /// A particle's best predicted collision: time, partner, and the partner's
@@ -140,10 +186,8 @@ pub struct EdEngine<const D: usize> {
 
     strategy: Strategy,
     sigma_max: f64,
-    /// Neighbour lists (empty with cells): centre, members, count.
-    centre: Vec<Vector<D>>,
-    neighbours: Vec<[u32; MAX_NEIGHBOURS]>,
-    n_neighbours: Vec<u8>,
+    /// Neighbour lists (empty with cells).
+    lists: Vec<List<D>>,
 
     // Cells: singly linked lists through `Body::next`.
     ncell: usize,
@@ -200,9 +244,7 @@ impl<const D: usize> EdEngine<D> {
         self.stamp = Vec::new();
         self.last_collision = Vec::new();
         self.rapid = Vec::new();
-        self.centre = Vec::new();
-        self.neighbours = Vec::new();
-        self.n_neighbours = Vec::new();
+        self.lists = Vec::new();
         self.head = Vec::new();
         self.queue = Calendar::new(0);
         self.state()
@@ -218,9 +260,7 @@ impl<const D: usize> EdEngine<D> {
             + b(&self.last_collision)
             + b(&self.rapid)
             + b(&self.id)
-            + b(&self.centre)
-            + b(&self.neighbours)
-            + b(&self.n_neighbours)
+            + b(&self.lists)
             + b(&self.head)
             + b(&self.images)
             + self.queue.heap_bytes()
@@ -280,9 +320,7 @@ impl<const D: usize> EdEngine<D> {
             next_resort: 0,
             strategy: Strategy::Cells,
             sigma_max,
-            centre: Vec::new(),
-            neighbours: Vec::new(),
-            n_neighbours: Vec::new(),
+            lists: Vec::new(),
             // The cells are sized and filled by `setup`.
             ncell: 1,
             cell_width: length,
@@ -354,15 +392,11 @@ impl<const D: usize> EdEngine<D> {
             let c = self.cell_of(&self.body[i].x);
             self.insert(i, c);
         }
-        if strategy == Strategy::NeighbourLists {
-            self.centre = self.body.iter().map(|b| b.x).collect();
-            self.neighbours = vec![[NONE; MAX_NEIGHBOURS]; n];
-            self.n_neighbours = vec![0; n];
+        self.lists = if strategy == Strategy::NeighbourLists {
+            self.body.iter().map(|b| List { centre: b.x, len: 0, members: [NONE; MAX_NEIGHBOURS] }).collect()
         } else {
-            self.centre = Vec::new();
-            self.neighbours = Vec::new();
-            self.n_neighbours = Vec::new();
-        }
+            Vec::new()
+        };
         // Sorts and links the cells; then the lists and every prediction.
         self.resort();
         if strategy == Strategy::NeighbourLists {
@@ -396,7 +430,7 @@ impl<const D: usize> EdEngine<D> {
     fn gather_neighbours(&mut self, i: usize, only_higher: bool) -> bool {
         let reach = self.sigma_max * (1.0 + SHELL);
         let reach2 = reach * reach;
-        let ci = self.centre[i];
+        let ci = self.lists[i].centre;
         let coords = self.cell_coords(self.body[i].cell as usize);
         let (ncell, length) = (self.ncell, self.length);
         let mut axis = [[(0usize, 0.0f64); 3]; D];
@@ -425,18 +459,12 @@ impl<const D: usize> EdEngine<D> {
                     while j != NONE {
                         let ju = j as usize;
                         j = self.body[ju].next;
-                        if ju == i || (only_higher && ju < i) || (self.centre[ju] - xs).norm_squared() >= reach2 {
+                        if ju == i || (only_higher && ju < i) || (self.lists[ju].centre - xs).norm_squared() >= reach2 {
                             continue;
                         }
-                        let ni = self.n_neighbours[i] as usize;
-                        let nj = self.n_neighbours[ju] as usize;
-                        if ni == MAX_NEIGHBOURS || nj == MAX_NEIGHBOURS {
+                        if !self.lists[i].push(ju as u32) || !self.lists[ju].push(i as u32) {
                             return false;
                         }
-                        self.neighbours[i][ni] = ju as u32;
-                        self.n_neighbours[i] += 1;
-                        self.neighbours[ju][nj] = i as u32;
-                        self.n_neighbours[ju] += 1;
                     }
                 }
             }
@@ -451,19 +479,15 @@ impl<const D: usize> EdEngine<D> {
         self.advance_particle(i, t);
         self.body[i].x = self.pbox.wrap(self.body[i].x);
         // Leave the lists of the old neighbours.
-        for k in 0..self.n_neighbours[i] as usize {
-            let j = self.neighbours[i][k] as usize;
-            let nj = self.n_neighbours[j] as usize;
-            if let Some(pos) = self.neighbours[j][..nj].iter().position(|&m| m as usize == i) {
-                self.neighbours[j][pos] = self.neighbours[j][nj - 1];
-                self.n_neighbours[j] -= 1;
-            }
+        for k in 0..self.lists[i].len as usize {
+            let j = self.lists[i].members[k] as usize;
+            self.lists[j].remove(i as u32);
         }
         self.remove(i);
         let c = self.cell_of(&self.body[i].x);
         self.insert(i, c);
-        self.centre[i] = self.body[i].x;
-        self.n_neighbours[i] = 0;
+        self.lists[i].centre = self.body[i].x;
+        self.lists[i].len = 0;
         if !self.gather_neighbours(i, false) {
             return self.setup(Strategy::Cells);
         }
@@ -474,7 +498,7 @@ impl<const D: usize> EdEngine<D> {
     /// (from its clock).
     fn shell_exit(&self, i: usize) -> f64 {
         let b = &self.body[i];
-        let d = b.x - self.centre[i];
+        let d = b.x - self.lists[i].centre;
         let half = 0.5 * SHELL * self.sigma_max;
         let (bb, v2) = (d.dot(&b.v), b.v.norm_squared());
         if v2 == 0.0 {
@@ -485,30 +509,33 @@ impl<const D: usize> EdEngine<D> {
     }
 
     /// [`Self::scan`] with lists: the list members, collisions before the
-    /// shell exit only.
+    /// shell exit only. Eight members at a time, branch-free (see
+    /// [`pair_times_or_inf`]); only the few lanes sooner than the runner-up
+    /// are ranked, in list order, so the result is that of ranking every
+    /// member one by one.
     fn scan_list(&mut self, i: usize, exit: f64) {
         let now = self.time;
         let xi = self.position_at(i, now);
         let vi = self.body[i].v;
         let sigma = self.sigma_at(now);
-        let (half, length) = (0.5 * self.length, self.length);
+        let length = self.length;
         // Only collisions before the shell exit count.
         let exit = Pending { time: exit, partner: NONE, stamp: 0 };
-        let (mut first, mut second) = (exit, exit);
-        for &j in &self.neighbours[i][..self.n_neighbours[i] as usize] {
-            let bj = &self.body[j as usize];
-            let mut r12 = bj.x + bj.v * (now - bj.t) - xi;
-            for k in 0..D {
-                r12[k] = minimum_image(r12[k], half, length);
-            }
-            // Most members are rejected before the square root: receding,
-            // or too far to touch before the runner-up.
-            let v12 = bj.v - vi;
-            if !too_late(&r12, &v12, sigma, second.time - now) {
-                rank(&mut first, &mut second, now + pair_time_or_inf(&r12, &v12, sigma), j, &self.stamp);
-            }
+        let (list, n) = (&self.lists[i].members, self.lists[i].len as usize);
+        // All members' times first, then the two earliest: no branch
+        // between the chunks, so they overlap in the pipeline.
+        let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
+        for start in (0..n.div_ceil(LANES)).map(|c| c * LANES) {
+            // Lanes past the end read `i` itself (r12 = 0: no contact).
+            let lane: [u32; LANES] = core::array::from_fn(|l| if start + l < n { list[start + l] } else { i as u32 });
+            times[start..start + LANES].copy_from_slice(&lane_times(&self.body, &lane, now, &xi, &vi, sigma, length));
         }
-        self.events[i] = Events([first, second]);
+        let pending = |(t, l): (f64, usize)| match l {
+            NO_SLOT => exit,
+            l => Pending { time: t, partner: list[l], stamp: self.stamp[list[l] as usize] },
+        };
+        let [first, second] = earliest_two(&times, exit.time);
+        self.events[i] = Events([pending(first), pending(second)]);
     }
 
     pub fn config(&self) -> EdConfig {
@@ -646,8 +673,8 @@ impl<const D: usize> EdEngine<D> {
                 p.partner = new_of[p.partner as usize];
             }
         }
-        for (list, &m) in self.neighbours.iter_mut().zip(&self.n_neighbours) {
-            for j in &mut list[..m as usize] {
+        for list in &mut self.lists {
+            for j in &mut list.members[..list.len as usize] {
                 *j = new_of[*j as usize];
             }
         }
@@ -661,9 +688,7 @@ impl<const D: usize> EdEngine<D> {
             permute(&mut self.rapid, &new_of, &mut done);
         }
         if self.strategy == Strategy::NeighbourLists {
-            permute(&mut self.centre, &new_of, &mut done);
-            permute(&mut self.neighbours, &new_of, &mut done);
-            permute(&mut self.n_neighbours, &new_of, &mut done);
+            permute(&mut self.lists, &new_of, &mut done);
         }
         self.queue.renumber(self.time, &new_of, &mut done);
         drop(new_of);
@@ -1164,11 +1189,9 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
         e.f64s(&self.last_collision);
         e.u32s(&self.rapid.iter().map(|&r| u32::from(r)).collect::<Vec<_>>());
         e.u32s(&self.id);
-        e.vectors(&self.centre);
+        e.vectors(&self.lists.iter().map(|l| l.centre).collect::<Vec<_>>());
         // The members only: a list's slots past its count are never read.
-        let lists: Vec<&[u32]> =
-            self.neighbours.iter().zip(&self.n_neighbours).map(|(l, &m)| &l[..m as usize]).collect();
-        e.seq(&lists, |e, l| e.u32s(l));
+        e.seq(&self.lists, |e, l| e.u32s(&l.members[..l.len as usize]));
         e.u32s(&self.head);
         self.queue.save(e);
     }
@@ -1259,10 +1282,15 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
         {
             return Err(invalid("a particle or cell index out of range".into()));
         }
-        let mut neighbours = vec![[NONE; MAX_NEIGHBOURS]; list_len];
-        for (slot, l) in neighbours.iter_mut().zip(&lists) {
-            slot[..l.len()].copy_from_slice(l);
-        }
+        let lists: Vec<List<D>> = centre
+            .iter()
+            .zip(&lists)
+            .map(|(&centre, l)| {
+                let mut members = [NONE; MAX_NEIGHBOURS];
+                members[..l.len()].copy_from_slice(l);
+                List { centre, len: l.len() as u32, members }
+            })
+            .collect();
         let mut e = Self {
             pbox: PeriodicBox { length },
             length,
@@ -1281,9 +1309,7 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             next_resort,
             strategy,
             sigma_max,
-            centre,
-            neighbours,
-            n_neighbours: lists.iter().map(|l| l.len() as u8).collect(),
+            lists,
             ncell,
             cell_width,
             head,
@@ -1361,6 +1387,185 @@ fn rank(first: &mut Pending, second: &mut Pending, t: f64, j: u32, stamp: &[u32]
     }
 }
 
+/// The contact times (absolute, `∞` for none) of the particle at `xi`, `vi`
+/// now with the `LANES` bodies `lane`: each body moved to now, the
+/// minimum image taken, and [`pair_times_or_inf`]. This form is the
+/// reference; with AVX-512 the same operations run in one register per
+/// quantity ([`lane_times_avx512`]), the same bits.
+#[cfg_attr(all(target_arch = "x86_64", target_feature = "avx512f"), allow(dead_code))]
+#[inline(always)]
+fn lane_times_portable<const D: usize>(
+    body: &[Body<D>],
+    lane: &[u32; LANES],
+    now: f64,
+    xi: &Vector<D>,
+    vi: &Vector<D>,
+    sigma: f64,
+    length: f64,
+) -> [f64; LANES] {
+    let half = 0.5 * length;
+    let mut r12 = [[0.0; LANES]; D];
+    let mut v12 = [[0.0; LANES]; D];
+    for l in 0..LANES {
+        let bj = &body[lane[l] as usize];
+        let dt = now - bj.t;
+        for k in 0..D {
+            r12[k][l] = minimum_image(bj.x[k] + bj.v[k] * dt - xi[k], half, length);
+            v12[k][l] = bj.v[k] - vi[k];
+        }
+    }
+    pair_times_or_inf(&r12, &v12, sigma).map(|t| now + t)
+}
+
+#[cfg(not(all(target_arch = "x86_64", target_feature = "avx512f")))]
+use lane_times_portable as lane_times;
+
+#[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+#[inline(always)]
+fn lane_times<const D: usize>(
+    body: &[Body<D>],
+    lane: &[u32; LANES],
+    now: f64,
+    xi: &Vector<D>,
+    vi: &Vector<D>,
+    sigma: f64,
+    length: f64,
+) -> [f64; LANES] {
+    assert!(lane.iter().all(|&j| (j as usize) < body.len()));
+    // SAFETY: AVX-512F is enabled at compile time (this cfg); every index
+    // was just checked against the bodies.
+    unsafe { lane_times_avx512(body, lane, now, xi, vi, sigma, length) }
+}
+
+/// [`lane_times_portable`] in AVX-512 registers: eight bodies gathered per
+/// field, then the same operations in the same order (IEEE arithmetic is
+/// exact per lane, and Rust fuses nothing), so the same times to the bit.
+///
+/// # Safety
+/// Every `lane[l]` must index `body`, and the CPU must have AVX-512F.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+#[inline(always)]
+unsafe fn lane_times_avx512<const D: usize>(
+    body: &[Body<D>],
+    lane: &[u32; LANES],
+    now: f64,
+    xi: &Vector<D>,
+    vi: &Vector<D>,
+    sigma: f64,
+    length: f64,
+) -> [f64; LANES] {
+    use core::arch::x86_64::*;
+    const { assert!(LANES == 8 && core::mem::size_of::<Body<D>>() == 64) };
+    let half = 0.5 * length;
+    let base = body.as_ptr().cast::<f64>();
+    // Bodies are 64 bytes = 8 doubles apart.
+    let idx = _mm256_slli_epi32::<3>(_mm256_loadu_si256(lane.as_ptr().cast()));
+    let field = |offset: usize| _mm512_i32gather_pd::<8>(idx, base.add(offset / 8));
+    let x0 = core::mem::offset_of!(Body<D>, x);
+    let v0 = core::mem::offset_of!(Body<D>, v);
+    let dt = _mm512_sub_pd(_mm512_set1_pd(now), field(core::mem::offset_of!(Body<D>, t)));
+    let (zero, lengths) = (_mm512_setzero_pd(), _mm512_set1_pd(length));
+    let (mut b, mut r2, mut v2) = (zero, zero, zero);
+    for k in 0..D {
+        let v = field(v0 + 8 * k);
+        let r = _mm512_sub_pd(_mm512_add_pd(field(x0 + 8 * k), _mm512_mul_pd(v, dt)), _mm512_set1_pd(xi[k]));
+        // minimum_image: (r + (L if r < −L/2)) − (L if r > L/2).
+        let up = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, _mm512_set1_pd(-half)), lengths);
+        let down = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(r, _mm512_set1_pd(half)), lengths);
+        let r = _mm512_sub_pd(_mm512_add_pd(r, up), down);
+        let w = _mm512_sub_pd(v, _mm512_set1_pd(vi[k]));
+        // Left to right from the first term, as pair_times_or_inf sums.
+        if k == 0 {
+            (b, r2, v2) = (_mm512_mul_pd(r, w), _mm512_mul_pd(r, r), _mm512_mul_pd(w, w));
+        } else {
+            b = _mm512_add_pd(b, _mm512_mul_pd(r, w));
+            r2 = _mm512_add_pd(r2, _mm512_mul_pd(r, r));
+            v2 = _mm512_add_pd(v2, _mm512_mul_pd(w, w));
+        }
+    }
+    let c = _mm512_sub_pd(r2, _mm512_set1_pd(sigma * sigma));
+    let bb = _mm512_mul_pd(b, b);
+    let disc = _mm512_sub_pd(bb, _mm512_mul_pd(v2, c));
+    let approaching = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(b, zero)
+        & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(
+            bb,
+            _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(ROUND_OFF_APPROACH), r2), v2),
+        );
+    let touching = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(c, zero);
+    // max(disc, 0) is 0 for NaN, as f64::max.
+    let root = _mm512_sqrt_pd(_mm512_max_pd(disc, zero));
+    let t = _mm512_mask_mov_pd(_mm512_div_pd(c, _mm512_sub_pd(root, b)), touching, zero);
+    let meets = approaching & (touching | _mm512_cmp_pd_mask::<_CMP_GE_OQ>(disc, zero));
+    let t = _mm512_mask_mov_pd(_mm512_set1_pd(f64::INFINITY), meets, t);
+    let mut out = [0.0; LANES];
+    _mm512_storeu_pd(out.as_mut_ptr(), _mm512_add_pd(_mm512_set1_pd(now), t));
+    out
+}
+
+/// No slot: `earliest_two` found fewer than two times before the horizon.
+const NO_SLOT: usize = usize::MAX;
+
+/// The earliest and the second earliest of `times` that come before
+/// `horizon`, as `(time, slot)`, ties to the lower slot: what [`rank`]
+/// gives taking the slots one by one in order (the reference form).
+#[cfg_attr(all(target_arch = "x86_64", target_feature = "avx512f"), allow(dead_code))]
+#[inline(always)]
+fn earliest_two_portable(times: &[f64; MAX_NEIGHBOURS], horizon: f64) -> [(f64, usize); 2] {
+    let mut out = [(horizon, NO_SLOT); 2];
+    for (k, &t) in times.iter().enumerate() {
+        if t < out[1].0 {
+            if t < out[0].0 {
+                out[1] = out[0];
+                out[0] = (t, k);
+            } else {
+                out[1] = (t, k);
+            }
+        }
+    }
+    out
+}
+
+#[cfg(not(all(target_arch = "x86_64", target_feature = "avx512f")))]
+use earliest_two_portable as earliest_two;
+
+/// [`earliest_two_portable`] as two minimum reductions over four AVX-512
+/// registers and a compare for the lowest slot holding each minimum: no
+/// branch per slot. The same result: the minimum of the times is one value
+/// however it is reduced, and the lowest slot holding it is the one a
+/// strict `<` scan in order keeps.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+#[inline(always)]
+fn earliest_two(times: &[f64; MAX_NEIGHBOURS], horizon: f64) -> [(f64, usize); 2] {
+    use core::arch::x86_64::*;
+    const { assert!(MAX_NEIGHBOURS == 32) };
+    // SAFETY: AVX-512F is enabled at compile time (this cfg); the four
+    // loads read the 32 slots of `times`.
+    unsafe {
+        let (h, never) = (_mm512_set1_pd(horizon), _mm512_set1_pd(f64::INFINITY));
+        // Not before the horizon (or NaN) counts as never.
+        let v: [__m512d; 4] = core::array::from_fn(|q| {
+            let t = _mm512_loadu_pd(times.as_ptr().add(8 * q));
+            _mm512_mask_mov_pd(never, _mm512_cmp_pd_mask::<_CMP_LT_OQ>(t, h), t)
+        });
+        let mut out = [(horizon, NO_SLOT); 2];
+        let mut keep = u32::MAX;
+        for slot in &mut out {
+            let w: [__m512d; 4] = core::array::from_fn(|q| _mm512_mask_mov_pd(never, (keep >> (8 * q)) as u8, v[q]));
+            let m = _mm512_reduce_min_pd(_mm512_min_pd(_mm512_min_pd(w[0], w[1]), _mm512_min_pd(w[2], w[3])));
+            // Every time kept is below the horizon: ∞ means none is left.
+            if m == f64::INFINITY {
+                break;
+            }
+            let at = (0..4)
+                .fold(0u32, |a, q| a | u32::from(_mm512_cmp_pd_mask::<_CMP_EQ_OQ>(w[q], _mm512_set1_pd(m))) << (8 * q));
+            let k = at.trailing_zeros() as usize;
+            *slot = (m, k);
+            keep &= !(1 << k);
+        }
+        out
+    }
+}
+
 /// One component of the minimum-image separation, for a component within
 /// `(−L, L)`: the same as two comparisons, as selects instead of branches.
 #[inline(always)]
@@ -1400,6 +1605,64 @@ mod tests {
         for ncell in [1, 2, 3, 4, 5, 7, 8, 13, 16, 33] {
             z_order_is_sorted_morton::<2>(ncell);
             z_order_is_sorted_morton::<3>(ncell);
+        }
+    }
+
+    #[test]
+    fn lane_times_are_the_pair_times_to_the_bit() {
+        let mut u = crate::collision::uniform(13);
+        let length = 4.0;
+        let body: Vec<Body<3>> = (0..64)
+            .map(|k| Body {
+                // Anywhere in the box, up to a box length off at their own
+                // clock (so that the minimum image matters).
+                x: Vector::<3>::from_fn(|_, _| 2.0 * length * u().abs()),
+                v: Vector::<3>::from_fn(|_, _| u()),
+                t: 0.3 * u(),
+                next: NONE,
+                cell: k,
+            })
+            .collect();
+        let (now, sigma) = (0.25, 1.0);
+        for round in 0..2000 {
+            let i = round % 64;
+            let b = &body[i];
+            let (xi, vi) = (b.x + b.v * (now - b.t), b.v);
+            let lane: [u32; LANES] = core::array::from_fn(|_| (32.0 * (u() + 1.0)) as u32);
+            let times = lane_times(&body, &lane, now, &xi, &vi, sigma, length);
+            for l in 0..LANES {
+                let bj = &body[lane[l] as usize];
+                let r12 = (bj.x + bj.v * (now - bj.t) - xi).map(|r| minimum_image(r, 0.5 * length, length));
+                let t = now + pair_time_or_inf(&r12, &(bj.v - vi), sigma);
+                assert_eq!(times[l].to_bits(), t.to_bits(), "lane {l} of {lane:?} from {i}");
+            }
+            let portable = lane_times_portable(&body, &lane, now, &xi, &vi, sigma, length);
+            assert_eq!(times.map(f64::to_bits), portable.map(f64::to_bits));
+        }
+    }
+
+    #[test]
+    fn earliest_two_is_ranking_in_order() {
+        let mut u = crate::collision::uniform(17);
+        for round in 0..20_000 {
+            // Few distinct values, so that ties are common; some never,
+            // some NaN, some beyond the horizon.
+            let times: [f64; MAX_NEIGHBOURS] = core::array::from_fn(|_| match (8.0 * (u() + 1.0)) as u32 {
+                0 => f64::INFINITY,
+                1 if round % 7 == 0 => f64::NAN,
+                k => f64::from(k % 5) * 0.5 + 1.0,
+            });
+            let horizon = 1.0 + 2.5 * (u() + 1.0) / 2.0;
+            let (mut first, mut second) = (Pending { time: horizon, partner: NONE, stamp: 0 }, NO_EVENT);
+            second.time = horizon;
+            let stamp = vec![0u32; MAX_NEIGHBOURS];
+            for (k, &t) in times.iter().enumerate() {
+                rank(&mut first, &mut second, t, k as u32, &stamp);
+            }
+            let slot = |p: Pending| if p.partner == NONE { NO_SLOT } else { p.partner as usize };
+            let expect = [(first.time, slot(first)), (second.time, slot(second))];
+            assert_eq!(earliest_two(&times, horizon), expect, "{times:?} before {horizon}");
+            assert_eq!(earliest_two_portable(&times, horizon), expect, "{times:?} before {horizon}");
         }
     }
 
