@@ -5,9 +5,7 @@
 //! invalidation by collision counters, particle-local clocks, particles
 //! re-sorted in space now and then (the caller's order is kept outside).
 
-use crate::collision::{
-    collide, pair_time, pair_time_or_inf, pair_time_within, pair_times_or_inf, CollisionOutcome, ROUND_OFF_APPROACH,
-};
+use crate::collision::{collide, pair_time, pair_time_within, pair_times_or_inf, CollisionOutcome, ROUND_OFF_APPROACH};
 use crate::queue::Calendar;
 use hardsoft_core::{Checkpoint, CheckpointError, Dec, Enc, Engine, EngineError, PeriodicBox, State, Target, Vector};
 
@@ -525,10 +523,12 @@ impl<const D: usize> EdEngine<D> {
         // All members' times first, then the two earliest: no branch
         // between the chunks, so they overlap in the pipeline.
         let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
+        let xs: [[f64; LANES]; D] = core::array::from_fn(|k| [xi[k]; LANES]);
         for start in (0..n.div_ceil(LANES)).map(|c| c * LANES) {
             // Lanes past the end read `i` itself (r12 = 0: no contact).
             let lane: [u32; LANES] = core::array::from_fn(|l| if start + l < n { list[start + l] } else { i as u32 });
-            times[start..start + LANES].copy_from_slice(&lane_times(&self.body, &lane, now, &xi, &vi, sigma, length));
+            times[start..start + LANES]
+                .copy_from_slice(&lane_times::<D, true>(&self.body, &lane, now, &xs, &vi, sigma, length));
         }
         let pending = |(t, l): (f64, usize)| match l {
             NO_SLOT => exit,
@@ -831,42 +831,113 @@ impl<const D: usize> EdEngine<D> {
         }
         let Events([mut first, mut second]) = self.events[i];
         let (body, head, stamp) = (&self.body, &self.head, &self.stamp);
-        let mut visit = |c: usize, xs: Vector<D>| {
-            let mut j = head[c];
+        // Without growth the cells' members are gathered (the own cell's
+        // `i` too: at its own position it has no contact) and timed in
+        // batches of up to 32 (see `scan_list`); while compressing, one by
+        // one with the growing diameter.
+        let mut batch = Batch::<D> { lane: [0; MAX_NEIGHBOURS], xs: [[[0.0; LANES]; D]; BATCH_CHUNKS], len: 0 };
+        let flush = |batch: &mut Batch<D>, first: &mut Pending, second: &mut Pending| {
+            let n = batch.len;
+            let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
+            for c in 0..n.div_ceil(LANES) {
+                let start = c * LANES;
+                // Lanes past the end: `i` at its own position.
+                for l in n.max(start) - start..LANES {
+                    batch.lane[start + l] = i as u32;
+                    for k in 0..D {
+                        batch.xs[c][k][l] = xi[k];
+                    }
+                }
+                let lane: &[u32; LANES] = batch.lane[start..start + LANES].try_into().unwrap();
+                times[start..start + LANES].copy_from_slice(&lane_times::<D, false>(
+                    body,
+                    lane,
+                    now,
+                    &batch.xs[c],
+                    &vi,
+                    sigma,
+                    length,
+                ));
+            }
+            batch.len = 0;
+            let found = earliest_two(&times, second.time);
+            let pending = |(t, l): (f64, usize)| {
+                let j = batch.lane[l];
+                Pending { time: t, partner: j, stamp: stamp[j as usize] }
+            };
+            // The batch comes after the events so far: at a tie they stay.
+            match found {
+                [(_, NO_SLOT), _] => {}
+                [a, b] if a.0 < first.time => {
+                    *second = if b.1 != NO_SLOT && b.0 < first.time { pending(b) } else { *first };
+                    *first = pending(a);
+                }
+                [a, _] => *second = pending(a),
+            }
+        };
+        let mut visit = |mut j: u32, xs: Vector<D>, first: &mut Pending, second: &mut Pending| {
             while j != NONE {
                 let (j0, ju) = (j, j as usize);
                 let bj = &body[ju];
                 j = bj.next;
+                if growth == 0.0 {
+                    let n = batch.len;
+                    batch.lane[n] = j0;
+                    for k in 0..D {
+                        batch.xs[n / LANES][k][n % LANES] = xs[k];
+                    }
+                    batch.len += 1;
+                    if batch.len == MAX_NEIGHBOURS {
+                        flush(&mut batch, first, second);
+                    }
+                    continue;
+                }
                 if ju == i {
                     continue;
                 }
                 let r12 = bj.x + bj.v * (now - bj.t) - xs;
                 let v12 = bj.v - vi;
-                if growth == 0.0 {
-                    rank(&mut first, &mut second, now + pair_time_or_inf(&r12, &v12, sigma), j0, stamp);
-                } else if let Some(dt) = pair_time_within(&r12, &v12, sigma, growth, second.time - now) {
-                    rank(&mut first, &mut second, now + dt, j0, stamp);
+                if let Some(dt) = pair_time_within(&r12, &v12, sigma, growth, second.time - now) {
+                    rank(first, second, now + dt, j0, stamp);
                 }
             }
         };
         // Own position shifted to each neighbour cell's image; in 2D the
-        // third axis is a single layer.
+        // third axis is a single layer. All heads are read first, without a
+        // branch (independent loads that overlap), then only the occupied
+        // cells are walked.
         let (zs, nz) = match axis.get(2) {
             Some(z) => (*z, width[2]),
             None => ([(0, 0.0); 3], 1),
         };
+        let mut heads = [NONE; 27];
+        let mut shifted = [xi; 27];
+        let mut m = 0;
         for &(cz, sz) in &zs[..nz] {
             for &(cy, sy) in &axis[1][..width[1]] {
                 for &(cx, sx) in &axis[0][..width[0]] {
-                    let mut xs = xi;
+                    let xs = &mut shifted[m];
                     xs[0] -= sx;
                     xs[1] -= sy;
                     if D == 3 {
                         xs[D - 1] -= sz;
                     }
-                    visit(cx + cy + cz, xs);
+                    heads[m] = head[cx + cy + cz];
+                    m += 1;
                 }
             }
+        }
+        let mut occupied = 0u32;
+        for (k, &h) in heads.iter().enumerate() {
+            occupied |= u32::from(h != NONE) << k;
+        }
+        while occupied != 0 {
+            let k = occupied.trailing_zeros() as usize;
+            occupied &= occupied - 1;
+            visit(heads[k], shifted[k], &mut first, &mut second);
+        }
+        if batch.len > 0 {
+            flush(&mut batch, &mut first, &mut second);
         }
         self.events[i] = Events([first, second]);
     }
@@ -1387,18 +1458,20 @@ fn rank(first: &mut Pending, second: &mut Pending, t: f64, j: u32, stamp: &[u32]
     }
 }
 
-/// The contact times (absolute, `∞` for none) of the particle at `xi`, `vi`
-/// now with the `LANES` bodies `lane`: each body moved to now, the
-/// minimum image taken, and [`pair_times_or_inf`]. This form is the
-/// reference; with AVX-512 the same operations run in one register per
-/// quantity ([`lane_times_avx512`]), the same bits.
+/// The contact times (absolute, `∞` for none) of the particle with
+/// velocity `vi`, at `xs[k][l]` now, with the `LANES` bodies `lane`: each
+/// body moved to now, `r12 = x_j − xs` (its minimum image with
+/// `MIN_IMAGE`; a cell scan passes the image-shifted own position
+/// instead), and [`pair_times_or_inf`]. This form is the reference; with
+/// AVX-512 the same operations run in one register per quantity
+/// ([`lane_times_avx512`]), the same bits.
 #[cfg_attr(all(target_arch = "x86_64", target_feature = "avx512f"), allow(dead_code))]
 #[inline(always)]
-fn lane_times_portable<const D: usize>(
+fn lane_times_portable<const D: usize, const MIN_IMAGE: bool>(
     body: &[Body<D>],
     lane: &[u32; LANES],
     now: f64,
-    xi: &Vector<D>,
+    xs: &[[f64; LANES]; D],
     vi: &Vector<D>,
     sigma: f64,
     length: f64,
@@ -1410,7 +1483,8 @@ fn lane_times_portable<const D: usize>(
         let bj = &body[lane[l] as usize];
         let dt = now - bj.t;
         for k in 0..D {
-            r12[k][l] = minimum_image(bj.x[k] + bj.v[k] * dt - xi[k], half, length);
+            let r = bj.x[k] + bj.v[k] * dt - xs[k][l];
+            r12[k][l] = if MIN_IMAGE { minimum_image(r, half, length) } else { r };
             v12[k][l] = bj.v[k] - vi[k];
         }
     }
@@ -1422,11 +1496,11 @@ use lane_times_portable as lane_times;
 
 #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
 #[inline(always)]
-fn lane_times<const D: usize>(
+fn lane_times<const D: usize, const MIN_IMAGE: bool>(
     body: &[Body<D>],
     lane: &[u32; LANES],
     now: f64,
-    xi: &Vector<D>,
+    xs: &[[f64; LANES]; D],
     vi: &Vector<D>,
     sigma: f64,
     length: f64,
@@ -1434,7 +1508,7 @@ fn lane_times<const D: usize>(
     assert!(lane.iter().all(|&j| (j as usize) < body.len()));
     // SAFETY: AVX-512F is enabled at compile time (this cfg); every index
     // was just checked against the bodies.
-    unsafe { lane_times_avx512(body, lane, now, xi, vi, sigma, length) }
+    unsafe { lane_times_avx512::<D, MIN_IMAGE>(body, lane, now, xs, vi, sigma, length) }
 }
 
 /// [`lane_times_portable`] in AVX-512 registers: eight bodies gathered per
@@ -1445,11 +1519,11 @@ fn lane_times<const D: usize>(
 /// Every `lane[l]` must index `body`, and the CPU must have AVX-512F.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
 #[inline(always)]
-unsafe fn lane_times_avx512<const D: usize>(
+unsafe fn lane_times_avx512<const D: usize, const MIN_IMAGE: bool>(
     body: &[Body<D>],
     lane: &[u32; LANES],
     now: f64,
-    xi: &Vector<D>,
+    xs: &[[f64; LANES]; D],
     vi: &Vector<D>,
     sigma: f64,
     length: f64,
@@ -1468,11 +1542,15 @@ unsafe fn lane_times_avx512<const D: usize>(
     let (mut b, mut r2, mut v2) = (zero, zero, zero);
     for k in 0..D {
         let v = field(v0 + 8 * k);
-        let r = _mm512_sub_pd(_mm512_add_pd(field(x0 + 8 * k), _mm512_mul_pd(v, dt)), _mm512_set1_pd(xi[k]));
-        // minimum_image: (r + (L if r < −L/2)) − (L if r > L/2).
-        let up = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, _mm512_set1_pd(-half)), lengths);
-        let down = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(r, _mm512_set1_pd(half)), lengths);
-        let r = _mm512_sub_pd(_mm512_add_pd(r, up), down);
+        let r = _mm512_sub_pd(_mm512_add_pd(field(x0 + 8 * k), _mm512_mul_pd(v, dt)), _mm512_loadu_pd(xs[k].as_ptr()));
+        let r = if MIN_IMAGE {
+            // minimum_image: (r + (L if r < −L/2)) − (L if r > L/2).
+            let up = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, _mm512_set1_pd(-half)), lengths);
+            let down = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(r, _mm512_set1_pd(half)), lengths);
+            _mm512_sub_pd(_mm512_add_pd(r, up), down)
+        } else {
+            r
+        };
         let w = _mm512_sub_pd(v, _mm512_set1_pd(vi[k]));
         // Left to right from the first term, as pair_times_or_inf sums.
         if k == 0 {
@@ -1500,6 +1578,17 @@ unsafe fn lane_times_avx512<const D: usize>(
     let mut out = [0.0; LANES];
     _mm512_storeu_pd(out.as_mut_ptr(), _mm512_add_pd(_mm512_set1_pd(now), t));
     out
+}
+
+/// Chunks of `LANES` in a cell scan's batch.
+const BATCH_CHUNKS: usize = MAX_NEIGHBOURS / LANES;
+
+/// Candidates of a cell scan gathered for [`lane_times`]: each member's
+/// index and the own position at the image of its cell, by chunk.
+struct Batch<const D: usize> {
+    lane: [u32; MAX_NEIGHBOURS],
+    xs: [[[f64; LANES]; D]; BATCH_CHUNKS],
+    len: usize,
 }
 
 /// No slot: `earliest_two` found fewer than two times before the horizon.
@@ -1578,6 +1667,7 @@ fn minimum_image(r: f64, half: f64, length: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::collision::pair_time_or_inf;
 
     /// The Morton code the cell order follows: bit `b` of coordinate `k`
     /// at bit `D·b + k`.
@@ -1629,14 +1719,27 @@ mod tests {
             let b = &body[i];
             let (xi, vi) = (b.x + b.v * (now - b.t), b.v);
             let lane: [u32; LANES] = core::array::from_fn(|_| (32.0 * (u() + 1.0)) as u32);
-            let times = lane_times(&body, &lane, now, &xi, &vi, sigma, length);
+            let xs: [[f64; LANES]; 3] = core::array::from_fn(|k| [xi[k]; LANES]);
+            let times = lane_times::<3, true>(&body, &lane, now, &xs, &vi, sigma, length);
             for l in 0..LANES {
                 let bj = &body[lane[l] as usize];
                 let r12 = (bj.x + bj.v * (now - bj.t) - xi).map(|r| minimum_image(r, 0.5 * length, length));
                 let t = now + pair_time_or_inf(&r12, &(bj.v - vi), sigma);
                 assert_eq!(times[l].to_bits(), t.to_bits(), "lane {l} of {lane:?} from {i}");
             }
-            let portable = lane_times_portable(&body, &lane, now, &xi, &vi, sigma, length);
+            let portable = lane_times_portable::<3, true>(&body, &lane, now, &xs, &vi, sigma, length);
+            assert_eq!(times.map(f64::to_bits), portable.map(f64::to_bits));
+            // Cells: the own position shifted per lane, no minimum image.
+            let shifted: [[f64; LANES]; 3] =
+                core::array::from_fn(|k| core::array::from_fn(|_| xi[k] - length * (u() * 1.5).round()));
+            let times = lane_times::<3, false>(&body, &lane, now, &shifted, &vi, sigma, length);
+            for l in 0..LANES {
+                let bj = &body[lane[l] as usize];
+                let own = Vector::<3>::from_fn(|k, _| shifted[k][l]);
+                let t = now + pair_time_or_inf(&(bj.x + bj.v * (now - bj.t) - own), &(bj.v - vi), sigma);
+                assert_eq!(times[l].to_bits(), t.to_bits(), "lane {l} of {lane:?} from {i}, shifted");
+            }
+            let portable = lane_times_portable::<3, false>(&body, &lane, now, &shifted, &vi, sigma, length);
             assert_eq!(times.map(f64::to_bits), portable.map(f64::to_bits));
         }
     }
