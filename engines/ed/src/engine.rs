@@ -189,6 +189,8 @@ pub struct EdEngine<const D: usize> {
 
     // Cells: singly linked lists through `Body::next`.
     ncell: usize,
+    /// `ncell` as a multiply-and-shift divisor for `cell_coords`.
+    cell_divisor: Divisor,
     cell_width: f64,
     head: Vec<u32>,
     /// Image shifts checked per pair in a one-cell box (all `3^D`; empty
@@ -321,6 +323,7 @@ impl<const D: usize> EdEngine<D> {
             lists: Vec::new(),
             // The cells are sized and filled by `setup`.
             ncell: 1,
+            cell_divisor: Divisor::new(1),
             cell_width: length,
             head: Vec::new(),
             images: Vec::new(),
@@ -379,7 +382,8 @@ impl<const D: usize> EdEngine<D> {
         // a pair could switch images without any event and collide unseen
         // (measured: overlaps up to 0.87σ in 10^5 collisions at N = 3–5,
         // ν = 0.05). Such boxes use one cell.
-        self.ncell = if ncell < 4 { 1 } else { ncell.min(1 << 10) };
+        self.ncell = if ncell < 4 { 1 } else { ncell.min(MAX_CELLS_PER_SIDE) };
+        self.cell_divisor = Divisor::new(self.ncell);
         self.cell_width = self.length / self.ncell as f64;
         self.head = vec![NONE; self.ncell.pow(D as u32)];
         self.images = self.one_cell_images();
@@ -608,8 +612,9 @@ impl<const D: usize> EdEngine<D> {
         let mut out = [0; D];
         let mut rest = c;
         for o in out.iter_mut() {
-            *o = rest % self.ncell;
-            rest /= self.ncell;
+            let q = self.cell_divisor.quotient(rest);
+            *o = rest - q * self.ncell;
+            rest = q;
         }
         out
     }
@@ -1338,7 +1343,7 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             )));
         }
         let ncells = u32::try_from(ncell).ok().and_then(|c| c.checked_pow(D as u32)).map(|c| c as usize);
-        if ncell == 0 || ncells != Some(head.len()) {
+        if ncell == 0 || ncell > MAX_CELLS_PER_SIDE || ncells != Some(head.len()) {
             return Err(invalid(format!("{} cell heads for {ncell}^{D} cells", head.len())));
         }
         // Indices out of range would panic later; refuse them here.
@@ -1382,6 +1387,7 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             sigma_max,
             lists,
             ncell,
+            cell_divisor: Divisor::new(ncell),
             cell_width,
             head,
             images: Vec::new(),
@@ -1415,6 +1421,35 @@ pub(crate) fn permute<T: Copy>(v: &mut [T], new_of: &[u32], done: &mut [u64]) {
             }
             p = q;
         }
+    }
+}
+
+/// At most this many cells per side (so a cell index is below 2^30).
+const MAX_CELLS_PER_SIDE: usize = 1 << 10;
+
+/// Division by a fixed `n ≤ 2^10` of numbers `c < 2^30` as a multiply
+/// and a shift: `q = ⌊c m / 2^k⌋` with `k = 30 + ⌈log2 n⌉` and
+/// `m = ⌈2^k / n⌉ < 2^31 + 1` (so `c m < 2^62`). Exact: the error
+/// `c (m n − 2^k) / (n 2^k) < c / 2^k < 1/n` never reaches the next
+/// integer. A cell index to coordinates took three 64-bit divisions in a
+/// row, several per event.
+#[derive(Clone, Copy, Debug)]
+struct Divisor {
+    m: u64,
+    k: u32,
+}
+
+impl Divisor {
+    fn new(n: usize) -> Self {
+        assert!((1..=MAX_CELLS_PER_SIDE).contains(&n), "{n} cells per side");
+        let k = 30 + n.next_power_of_two().trailing_zeros();
+        Divisor { m: (1u64 << k).div_ceil(n as u64), k }
+    }
+
+    #[inline(always)]
+    fn quotient(self, c: usize) -> usize {
+        debug_assert!(c < 1 << 30);
+        ((c as u64 * self.m) >> self.k) as usize
     }
 }
 
@@ -1766,6 +1801,20 @@ mod tests {
             let expect = [(first.time, slot(first)), (second.time, slot(second))];
             assert_eq!(earliest_two(&times, horizon), expect, "{times:?} before {horizon}");
             assert_eq!(earliest_two_portable(&times, horizon), expect, "{times:?} before {horizon}");
+        }
+    }
+
+    #[test]
+    fn divisor_divides_exactly() {
+        let mut u = crate::collision::uniform(19);
+        for n in 1..=MAX_CELLS_PER_SIDE {
+            let d = Divisor::new(n);
+            // Around multiples of n, at both ends of the range, and at random.
+            let top = (1usize << 30) - 1;
+            let edges = [0, 1, n - 1, n, n + 1, top - n, top - 1, top, top / n * n, top / n * n - 1];
+            for c in edges.into_iter().chain((0..200).map(|_| ((u() + 1.0) * 0.5 * top as f64) as usize)) {
+                assert_eq!(d.quotient(c), c / n, "{c} / {n}");
+            }
         }
     }
 
