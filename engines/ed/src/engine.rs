@@ -163,10 +163,13 @@ pub struct EdEngine<const D: usize> {
     /// of predictions, and the per-particle collision count.
     stamp: Vec<u32>,
     /// The best predicted collision and the second best of the same scan
-    /// (one cache line holds both, read and written together): when the
-    /// best goes stale and the runner-up's partner has not collided since,
-    /// it is the next event without a new scan (every pair with a partner
-    /// that did collide was seen by that partner's own scan).
+    /// (one cache line holds both, read and written together). Every pair
+    /// of `i` whose partner has not collided since `i`'s scan comes no
+    /// sooner than the runner-up, and every pair whose partner has was
+    /// seen by that partner's own scan (and is its business). So when the
+    /// best goes stale, the runner-up can be the next event without a new
+    /// scan, valid or not: only at its time must `i` look again. A
+    /// crossing's scan may add only events before that bound.
     events: Vec<Events>,
     // The next cell crossing (or shell exit) is not kept: the calendar holds
     // the earlier of it and the pending collision, and `crossing` gives it
@@ -1012,8 +1015,16 @@ impl<const D: usize> EdEngine<D> {
         let j = ev.partner as usize;
         if ev.stamp != self.stamp[j] {
             self.counters.stale += 1;
-            if next.partner != NONE && next.stamp == self.stamp[next.partner as usize] {
-                self.events[i] = Events([next, NO_EVENT]);
+            // The runner-up; with cells even if its partner has collided
+            // since: until its time no rescan is needed (see `events`),
+            // and a particle often collides before (measured: +3 % at
+            // ν = 0.25; with lists, where a rebuild rescans anyway, the
+            // extra stale events cost 3 % at ν = 0.5). Its time stays the
+            // bound for what a crossing may add, as a runner-up without a
+            // partner.
+            let valid = next.partner != NONE && next.stamp == self.stamp[next.partner as usize];
+            if next.partner != NONE && (valid || self.strategy == Strategy::Cells) {
+                self.events[i] = Events([next, Pending { time: next.time, partner: NONE, stamp: 0 }]);
                 let (cross, _) = self.crossing(i);
                 self.schedule(i, cross);
             } else {
