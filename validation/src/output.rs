@@ -23,6 +23,33 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     result.with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// Whether `name` is a temporary of [`write_atomic`] (or of the plot and
+/// snapshot writers, `.NAME.PID.tmp.png`) left by another process.
+fn is_stale_temporary(name: &str) -> bool {
+    let Some(inner) = name.strip_prefix('.') else { return false };
+    let Some(stem) = inner.strip_suffix(".tmp").or_else(|| inner.strip_suffix(".tmp.png")) else { return false };
+    let Some((_, pid)) = stem.rsplit_once('.') else { return false };
+    !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()) && pid != std::process::id().to_string()
+}
+
+/// Removes, under `dir`, the temporaries a killed run left half-written
+/// (a crash between creating one and its rename): a resumed run rewrites
+/// every file, and nothing half-written may stay behind. Returns how many.
+pub fn remove_stale_temporaries(dir: &Path) -> anyhow::Result<usize> {
+    let mut removed = 0;
+    for entry in std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))? {
+        let entry = entry?;
+        let path = entry.path();
+        if entry.file_type()?.is_dir() {
+            removed += remove_stale_temporaries(&path)?;
+        } else if is_stale_temporary(&entry.file_name().to_string_lossy()) {
+            std::fs::remove_file(&path).with_context(|| format!("cannot remove {}", path.display()))?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
 pub fn write_json(path: &Path, value: &serde_json::Value) -> anyhow::Result<()> {
     let mut text = serde_json::to_string_pretty(value)?;
     text.push('\n');
@@ -80,4 +107,37 @@ pub fn num(x: f64) -> String {
 
 pub fn opt_num(x: Option<f64>) -> String {
     x.map(num).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_other_processes_temporaries_are_stale() {
+        let me = std::process::id();
+        assert!(is_stale_temporary(".ed.csv.12345.tmp"));
+        assert!(is_stale_temporary(".fig2.77.tmp.png"));
+        assert!(!is_stale_temporary(&format!(".ed.csv.{me}.tmp")));
+        for name in ["ed.csv", ".ed.csv", ".ed.csv.tmp", ".ed.csv.12a.tmp", "x.123.tmp", ".hidden"] {
+            assert!(!is_stale_temporary(name), "{name}");
+        }
+    }
+
+    #[test]
+    fn stale_temporaries_are_removed_in_subfolders_and_nothing_else() {
+        let dir = std::env::temp_dir().join(format!("hardsoft-stale-{}", std::process::id()));
+        let sub = dir.join("replicas/1");
+        std::fs::create_dir_all(&sub).unwrap();
+        for name in ["ed.csv", ".ed.csv.4242.tmp", ".plot.4242.tmp.png"] {
+            std::fs::write(sub.join(name), b"x").unwrap();
+        }
+        std::fs::write(dir.join("summary.json"), b"{}").unwrap();
+        assert_eq!(remove_stale_temporaries(&dir).unwrap(), 2);
+        let mut left: Vec<_> = std::fs::read_dir(&sub).unwrap().map(|e| e.unwrap().file_name()).collect();
+        left.sort();
+        assert_eq!(left, ["ed.csv"]);
+        assert!(dir.join("summary.json").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

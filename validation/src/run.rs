@@ -130,6 +130,7 @@ fn prepare_folder(out: &Path, force: bool, resume: bool) -> anyhow::Result<()> {
         if finished {
             bail!("{} holds a finished run (summary.json): nothing to resume", out.display());
         }
+        crate::output::remove_stale_temporaries(out)?;
         return Ok(());
     }
     if finished && !force {

@@ -5,7 +5,7 @@
 //! invalidation by collision counters, particle-local clocks, particles
 //! re-sorted in space now and then (the caller's order is kept outside).
 
-use crate::collision::{collide, pair_time, pair_time_within, pair_times_or_inf, CollisionOutcome, ROUND_OFF_APPROACH};
+use crate::collision::{collide, pair_time, pair_time_within, pair_times_or_inf, CollisionOutcome};
 use crate::queue::Calendar;
 use hardsoft_core::{Checkpoint, CheckpointError, Dec, Enc, Engine, EngineError, PeriodicBox, State, Target, Vector};
 
@@ -167,9 +167,11 @@ pub struct EdEngine<const D: usize> {
     /// of `i` whose partner has not collided since `i`'s scan comes no
     /// sooner than the runner-up, and every pair whose partner has was
     /// seen by that partner's own scan (and is its business). So when the
-    /// best goes stale, the runner-up can be the next event without a new
-    /// scan, valid or not: only at its time must `i` look again. A
-    /// crossing's scan may add only events before that bound.
+    /// best goes stale, a valid runner-up is the next event without a new
+    /// scan. A crossing's scan may then add only events before that bound.
+    /// (Handing over to a stale runner-up too, and looking again only at
+    /// its time, is also correct: measured +3 % with cells, −3 % with
+    /// lists; not taken, as it changes every trajectory's bits.)
     events: Vec<Events>,
     // The next cell crossing (or shell exit) is not kept: the calendar holds
     // the earlier of it and the pending collision, and `crossing` gives it
@@ -1015,15 +1017,10 @@ impl<const D: usize> EdEngine<D> {
         let j = ev.partner as usize;
         if ev.stamp != self.stamp[j] {
             self.counters.stale += 1;
-            // The runner-up; with cells even if its partner has collided
-            // since: until its time no rescan is needed (see `events`),
-            // and a particle often collides before (measured: +3 % at
-            // ν = 0.25; with lists, where a rebuild rescans anyway, the
-            // extra stale events cost 3 % at ν = 0.5). Its time stays the
-            // bound for what a crossing may add, as a runner-up without a
-            // partner.
-            let valid = next.partner != NONE && next.stamp == self.stamp[next.partner as usize];
-            if next.partner != NONE && (valid || self.strategy == Strategy::Cells) {
+            // The runner-up, if its partner has not collided since (see
+            // `events`). Its time stays the bound for what a crossing may
+            // add, as a runner-up without a partner.
+            if next.partner != NONE && next.stamp == self.stamp[next.partner as usize] {
                 self.events[i] = Events([next, Pending { time: next.time, partner: NONE, stamp: 0 }]);
                 let (cross, _) = self.crossing(i);
                 self.schedule(i, cross);
@@ -1574,6 +1571,7 @@ unsafe fn lane_times_avx512<const D: usize, const MIN_IMAGE: bool>(
     sigma: f64,
     length: f64,
 ) -> [f64; LANES] {
+    use crate::collision::ROUND_OFF_APPROACH;
     use core::arch::x86_64::*;
     const { assert!(LANES == 8 && core::mem::size_of::<Body<D>>() == 64) };
     let half = 0.5 * length;
