@@ -163,15 +163,10 @@ pub struct EdEngine<const D: usize> {
     /// of predictions, and the per-particle collision count.
     stamp: Vec<u32>,
     /// The best predicted collision and the second best of the same scan
-    /// (one cache line holds both, read and written together). Every pair
-    /// of `i` whose partner has not collided since `i`'s scan comes no
-    /// sooner than the runner-up, and every pair whose partner has was
-    /// seen by that partner's own scan (and is its business). So when the
-    /// best goes stale, a valid runner-up is the next event without a new
-    /// scan. A crossing's scan may then add only events before that bound.
-    /// (Handing over to a stale runner-up too, and looking again only at
-    /// its time, is also correct: measured +3 % with cells, −3 % with
-    /// lists; not taken, as it changes every trajectory's bits.)
+    /// (one cache line holds both, read and written together): when the
+    /// best goes stale and the runner-up's partner has not collided since,
+    /// it is the next event without a new scan (every pair with a partner
+    /// that did collide was seen by that partner's own scan).
     events: Vec<Events>,
     // The next cell crossing (or shell exit) is not kept: the calendar holds
     // the earlier of it and the pending collision, and `crossing` gives it
@@ -1017,11 +1012,8 @@ impl<const D: usize> EdEngine<D> {
         let j = ev.partner as usize;
         if ev.stamp != self.stamp[j] {
             self.counters.stale += 1;
-            // The runner-up, if its partner has not collided since (see
-            // `events`). Its time stays the bound for what a crossing may
-            // add, as a runner-up without a partner.
             if next.partner != NONE && next.stamp == self.stamp[next.partner as usize] {
-                self.events[i] = Events([next, Pending { time: next.time, partner: NONE, stamp: 0 }]);
+                self.events[i] = Events([next, NO_EVENT]);
                 let (cross, _) = self.crossing(i);
                 self.schedule(i, cross);
             } else {
