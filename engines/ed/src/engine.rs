@@ -1499,7 +1499,7 @@ fn rank(first: &mut Pending, second: &mut Pending, t: f64, j: u32, stamp: &[u32]
 /// `MIN_IMAGE`; a cell scan passes the image-shifted own position
 /// instead), and [`pair_times_or_inf`]. This form is the reference; with
 /// AVX-512 the same operations run in one register per quantity
-/// ([`lane_times_avx512`]), the same bits.
+/// (`lane_times`), the same bits.
 #[cfg_attr(all(target_arch = "x86_64", target_feature = "avx512f"), allow(dead_code))]
 #[inline(always)]
 fn lane_times_portable<const D: usize, const MIN_IMAGE: bool>(
@@ -1529,6 +1529,9 @@ fn lane_times_portable<const D: usize, const MIN_IMAGE: bool>(
 #[cfg(not(all(target_arch = "x86_64", target_feature = "avx512f")))]
 use lane_times_portable as lane_times;
 
+/// [`lane_times_portable`] in AVX-512 registers: eight bodies gathered per
+/// field, then the same operations in the same order (IEEE arithmetic is
+/// exact per lane, and Rust fuses nothing), so the same times to the bit.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
 #[inline(always)]
 fn lane_times<const D: usize, const MIN_IMAGE: bool>(
@@ -1540,79 +1543,62 @@ fn lane_times<const D: usize, const MIN_IMAGE: bool>(
     sigma: f64,
     length: f64,
 ) -> [f64; LANES] {
-    assert!(lane.iter().all(|&j| (j as usize) < body.len()));
-    // SAFETY: AVX-512F is enabled at compile time (this cfg); every index
-    // was just checked against the bodies.
-    unsafe { lane_times_avx512::<D, MIN_IMAGE>(body, lane, now, xs, vi, sigma, length) }
-}
-
-/// [`lane_times_portable`] in AVX-512 registers: eight bodies gathered per
-/// field, then the same operations in the same order (IEEE arithmetic is
-/// exact per lane, and Rust fuses nothing), so the same times to the bit.
-///
-/// # Safety
-/// Every `lane[l]` must index `body`, and the CPU must have AVX-512F.
-#[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
-#[inline(always)]
-unsafe fn lane_times_avx512<const D: usize, const MIN_IMAGE: bool>(
-    body: &[Body<D>],
-    lane: &[u32; LANES],
-    now: f64,
-    xs: &[[f64; LANES]; D],
-    vi: &Vector<D>,
-    sigma: f64,
-    length: f64,
-) -> [f64; LANES] {
     use crate::collision::ROUND_OFF_APPROACH;
     use core::arch::x86_64::*;
-    const { assert!(LANES == 8 && core::mem::size_of::<Body<D>>() == 64) };
-    let half = 0.5 * length;
-    let base = body.as_ptr().cast::<f64>();
-    // Bodies are 64 bytes = 8 doubles apart.
-    let idx = _mm256_slli_epi32::<3>(_mm256_loadu_si256(lane.as_ptr().cast()));
-    let field = |offset: usize| _mm512_i32gather_pd::<8>(idx, base.add(offset / 8));
-    let x0 = core::mem::offset_of!(Body<D>, x);
-    let v0 = core::mem::offset_of!(Body<D>, v);
-    let dt = _mm512_sub_pd(_mm512_set1_pd(now), field(core::mem::offset_of!(Body<D>, t)));
-    let (zero, lengths) = (_mm512_setzero_pd(), _mm512_set1_pd(length));
-    let (mut b, mut r2, mut v2) = (zero, zero, zero);
-    for k in 0..D {
-        let v = field(v0 + 8 * k);
-        let r = _mm512_sub_pd(_mm512_add_pd(field(x0 + 8 * k), _mm512_mul_pd(v, dt)), _mm512_loadu_pd(xs[k].as_ptr()));
-        let r = if MIN_IMAGE {
-            // minimum_image: (r + (L if r < −L/2)) − (L if r > L/2).
-            let up = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, _mm512_set1_pd(-half)), lengths);
-            let down = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(r, _mm512_set1_pd(half)), lengths);
-            _mm512_sub_pd(_mm512_add_pd(r, up), down)
-        } else {
-            r
-        };
-        let w = _mm512_sub_pd(v, _mm512_set1_pd(vi[k]));
-        // Left to right from the first term, as pair_times_or_inf sums.
-        if k == 0 {
-            (b, r2, v2) = (_mm512_mul_pd(r, w), _mm512_mul_pd(r, r), _mm512_mul_pd(w, w));
-        } else {
-            b = _mm512_add_pd(b, _mm512_mul_pd(r, w));
-            r2 = _mm512_add_pd(r2, _mm512_mul_pd(r, r));
-            v2 = _mm512_add_pd(v2, _mm512_mul_pd(w, w));
-        }
-    }
-    let c = _mm512_sub_pd(r2, _mm512_set1_pd(sigma * sigma));
-    let bb = _mm512_mul_pd(b, b);
-    let disc = _mm512_sub_pd(bb, _mm512_mul_pd(v2, c));
-    let approaching = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(b, zero)
-        & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(
-            bb,
-            _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(ROUND_OFF_APPROACH), r2), v2),
-        );
-    let touching = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(c, zero);
-    // max(disc, 0) is 0 for NaN, as f64::max.
-    let root = _mm512_sqrt_pd(_mm512_max_pd(disc, zero));
-    let t = _mm512_mask_mov_pd(_mm512_div_pd(c, _mm512_sub_pd(root, b)), touching, zero);
-    let meets = approaching & (touching | _mm512_cmp_pd_mask::<_CMP_GE_OQ>(disc, zero));
-    let t = _mm512_mask_mov_pd(_mm512_set1_pd(f64::INFINITY), meets, t);
+    assert!(lane.iter().all(|&j| (j as usize) < body.len()));
     let mut out = [0.0; LANES];
-    _mm512_storeu_pd(out.as_mut_ptr(), _mm512_add_pd(_mm512_set1_pd(now), t));
+    // SAFETY: AVX-512F is enabled at compile time (this cfg), and every
+    // index was just checked against the bodies (the gathers read them).
+    unsafe {
+        const { assert!(LANES == 8 && core::mem::size_of::<Body<D>>() == 64) };
+        let half = 0.5 * length;
+        let base = body.as_ptr().cast::<f64>();
+        // Bodies are 64 bytes = 8 doubles apart.
+        let idx = _mm256_slli_epi32::<3>(_mm256_loadu_si256(lane.as_ptr().cast()));
+        let field = |offset: usize| _mm512_i32gather_pd::<8>(idx, base.add(offset / 8));
+        let x0 = core::mem::offset_of!(Body<D>, x);
+        let v0 = core::mem::offset_of!(Body<D>, v);
+        let dt = _mm512_sub_pd(_mm512_set1_pd(now), field(core::mem::offset_of!(Body<D>, t)));
+        let (zero, lengths) = (_mm512_setzero_pd(), _mm512_set1_pd(length));
+        let (mut b, mut r2, mut v2) = (zero, zero, zero);
+        for k in 0..D {
+            let v = field(v0 + 8 * k);
+            let r =
+                _mm512_sub_pd(_mm512_add_pd(field(x0 + 8 * k), _mm512_mul_pd(v, dt)), _mm512_loadu_pd(xs[k].as_ptr()));
+            let r = if MIN_IMAGE {
+                // minimum_image: (r + (L if r < −L/2)) − (L if r > L/2).
+                let up = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, _mm512_set1_pd(-half)), lengths);
+                let down = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(r, _mm512_set1_pd(half)), lengths);
+                _mm512_sub_pd(_mm512_add_pd(r, up), down)
+            } else {
+                r
+            };
+            let w = _mm512_sub_pd(v, _mm512_set1_pd(vi[k]));
+            // Left to right from the first term, as pair_times_or_inf sums.
+            if k == 0 {
+                (b, r2, v2) = (_mm512_mul_pd(r, w), _mm512_mul_pd(r, r), _mm512_mul_pd(w, w));
+            } else {
+                b = _mm512_add_pd(b, _mm512_mul_pd(r, w));
+                r2 = _mm512_add_pd(r2, _mm512_mul_pd(r, r));
+                v2 = _mm512_add_pd(v2, _mm512_mul_pd(w, w));
+            }
+        }
+        let c = _mm512_sub_pd(r2, _mm512_set1_pd(sigma * sigma));
+        let bb = _mm512_mul_pd(b, b);
+        let disc = _mm512_sub_pd(bb, _mm512_mul_pd(v2, c));
+        let approaching = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(b, zero)
+            & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(
+                bb,
+                _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(ROUND_OFF_APPROACH), r2), v2),
+            );
+        let touching = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(c, zero);
+        // max(disc, 0) is 0 for NaN, as f64::max.
+        let root = _mm512_sqrt_pd(_mm512_max_pd(disc, zero));
+        let t = _mm512_mask_mov_pd(_mm512_div_pd(c, _mm512_sub_pd(root, b)), touching, zero);
+        let meets = approaching & (touching | _mm512_cmp_pd_mask::<_CMP_GE_OQ>(disc, zero));
+        let t = _mm512_mask_mov_pd(_mm512_set1_pd(f64::INFINITY), meets, t);
+        _mm512_storeu_pd(out.as_mut_ptr(), _mm512_add_pd(_mm512_set1_pd(now), t));
+    }
     out
 }
 
