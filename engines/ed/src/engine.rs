@@ -381,8 +381,11 @@ impl<const D: usize> EdEngine<D> {
         // it will collide through. With 3 cells (3σ ≤ L < 4σ) it does not:
         // a pair could switch images without any event and collide unseen
         // (measured: overlaps up to 0.87σ in 10^5 collisions at N = 3–5,
-        // ν = 0.05). Such boxes use one cell.
-        self.ncell = if ncell < 4 { 1 } else { ncell.min(MAX_CELLS_PER_SIDE) };
+        // ν = 0.05). Such boxes use one cell. The cell scan also takes each
+        // neighbour's image from its position (see `lane_times_portable`),
+        // which needs five cells per side (list cells keep four).
+        let fewest = if strategy == Strategy::Cells { MIN_CELLS_PER_SIDE } else { 4 };
+        self.ncell = if ncell < fewest { 1 } else { ncell.min(MAX_CELLS_PER_SIDE) };
         self.cell_divisor = Divisor::new(self.ncell);
         self.cell_width = self.length / self.ncell as f64;
         self.head = vec![NONE; self.ncell.pow(D as u32)];
@@ -527,12 +530,11 @@ impl<const D: usize> EdEngine<D> {
         // All members' times first, then the two earliest: no branch
         // between the chunks, so they overlap in the pipeline.
         let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
-        let xs: [[f64; LANES]; D] = core::array::from_fn(|k| [xi[k]; LANES]);
         for start in (0..n.div_ceil(LANES)).map(|c| c * LANES) {
             // Lanes past the end read `i` itself (r12 = 0: no contact).
             let lane: [u32; LANES] = core::array::from_fn(|l| if start + l < n { list[start + l] } else { i as u32 });
             times[start..start + LANES]
-                .copy_from_slice(&lane_times::<D, true>(&self.body, &lane, now, &xs, &vi, sigma, length));
+                .copy_from_slice(&lane_times::<D, true>(&self.body, &lane, now, &xi, &vi, sigma, length));
         }
         let pending = |(t, l): (f64, usize)| match l {
             NO_SLOT => exit,
@@ -779,20 +781,17 @@ impl<const D: usize> EdEngine<D> {
         }
         let coords = self.cell_coords(self.body[i].cell as usize);
         let (x, v) = (self.body[i].x, self.body[i].v);
+        // As selects, not branches: the signs and the earliest axis are
+        // unpredictable (one mispredicted branch costs about a division).
         let mut best = f64::INFINITY;
         let mut dir = 0u8;
         for k in 0..D {
-            let t = if v[k] > 0.0 {
-                ((coords[k] + 1) as f64 * self.cell_width - x[k]) / v[k]
-            } else if v[k] < 0.0 {
-                (coords[k] as f64 * self.cell_width - x[k]) / v[k]
-            } else {
-                f64::INFINITY
-            };
-            if t < best {
-                best = t;
-                dir = (2 * k + usize::from(v[k] > 0.0)) as u8;
-            }
+            let up = v[k] > 0.0;
+            let wall = (coords[k] + usize::from(up)) as f64 * self.cell_width;
+            let t = if v[k] != 0.0 { (wall - x[k]) / v[k] } else { f64::INFINITY };
+            let sooner = t < best;
+            best = if sooner { t } else { best };
+            dir = if sooner { (2 * k + usize::from(up)) as u8 } else { dir };
         }
         (self.body[i].t + best.max(0.0), dir)
     }
@@ -840,31 +839,16 @@ impl<const D: usize> EdEngine<D> {
         // `i` too: at its own position it has no contact) and timed in
         // batches of up to 32 (see `scan_list`); while compressing, one by
         // one with the growing diameter.
-        let mut batch = Batch::<D> { lane: [0; MAX_NEIGHBOURS], xs: [[[0.0; LANES]; D]; BATCH_CHUNKS], len: 0 };
-        let flush = |batch: &mut Batch<D>, first: &mut Pending, second: &mut Pending| {
+        let mut batch = Batch { lane: [i as u32; MAX_NEIGHBOURS], len: 0 };
+        let flush = |batch: &mut Batch, first: &mut Pending, second: &mut Pending| {
             let n = batch.len;
             let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
             for c in 0..n.div_ceil(LANES) {
                 let start = c * LANES;
-                // Lanes past the end: `i` at its own position.
-                for l in n.max(start) - start..LANES {
-                    batch.lane[start + l] = i as u32;
-                    for k in 0..D {
-                        batch.xs[c][k][l] = xi[k];
-                    }
-                }
                 let lane: &[u32; LANES] = batch.lane[start..start + LANES].try_into().unwrap();
-                times[start..start + LANES].copy_from_slice(&lane_times::<D, false>(
-                    body,
-                    lane,
-                    now,
-                    &batch.xs[c],
-                    &vi,
-                    sigma,
-                    length,
-                ));
+                times[start..start + LANES]
+                    .copy_from_slice(&lane_times::<D, false>(body, lane, now, &xi, &vi, sigma, length));
             }
-            batch.len = 0;
             let found = earliest_two(&times, second.time);
             let pending = |(t, l): (f64, usize)| {
                 let j = batch.lane[l];
@@ -879,6 +863,9 @@ impl<const D: usize> EdEngine<D> {
                 }
                 [a, _] => *second = pending(a),
             }
+            // Empty again: every lane `i` itself (no contact), so that the
+            // lanes past the count need no filling.
+            *batch = Batch { lane: [i as u32; MAX_NEIGHBOURS], len: 0 };
         };
         let mut visit = |mut j: u32, xs: Vector<D>, first: &mut Pending, second: &mut Pending| {
             while j != NONE {
@@ -888,9 +875,6 @@ impl<const D: usize> EdEngine<D> {
                 if growth == 0.0 {
                     let n = batch.len;
                     batch.lane[n] = j0;
-                    for k in 0..D {
-                        batch.xs[n / LANES][k][n % LANES] = xs[k];
-                    }
                     batch.len += 1;
                     if batch.len == MAX_NEIGHBOURS {
                         flush(&mut batch, first, second);
@@ -1398,6 +1382,11 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             rapid_dt,
         };
         e.images = e.one_cell_images();
+        if e.strategy == Strategy::Cells && (2..MIN_CELLS_PER_SIDE).contains(&e.ncell) {
+            // Written by a build that kept cells down to four per side: the
+            // cells and predictions anew (the same physics, new round-off).
+            e.setup(Strategy::Cells);
+        }
         Ok(e)
     }
 }
@@ -1426,6 +1415,9 @@ pub(crate) fn permute<T: Copy>(v: &mut [T], new_of: &[u32], done: &mut [u64]) {
 
 /// At most this many cells per side (so a cell index is below 2^30).
 const MAX_CELLS_PER_SIDE: usize = 1 << 10;
+/// At least this many cells per side with cells (fewer: one cell), so that
+/// a neighbour cell's member is the nearest image of itself.
+const MIN_CELLS_PER_SIDE: usize = 5;
 
 /// Division by a fixed `n ≤ 2^10` of numbers `c < 2^30` as a multiply
 /// and a shift: `q = ⌊c m / 2^k⌋` with `k = 30 + ⌈log2 n⌉` and
@@ -1493,20 +1485,24 @@ fn rank(first: &mut Pending, second: &mut Pending, t: f64, j: u32, stamp: &[u32]
     }
 }
 
-/// The contact times (absolute, `∞` for none) of the particle with
-/// velocity `vi`, at `xs[k][l]` now, with the `LANES` bodies `lane`: each
-/// body moved to now, `r12 = x_j − xs` (its minimum image with
-/// `MIN_IMAGE`; a cell scan passes the image-shifted own position
-/// instead), and [`pair_times_or_inf`]. This form is the reference; with
-/// AVX-512 the same operations run in one register per quantity
-/// (`lane_times`), the same bits.
+/// The contact times (absolute, `∞` for none) of the particle at `xi` now
+/// with velocity `vi`, with the `LANES` bodies `lane`: each body moved to
+/// now, `r12 = x_j − x_i` at the nearest image, and [`pair_times_or_inf`].
+/// With `MIN_IMAGE` (lists) the separation is folded, `minimum_image(x_j −
+/// x_i)`; without (cells) the own position is shifted by `∓L` towards the
+/// body's image first, `x_j − (x_i − s)`, the arithmetic of a scan that
+/// shifts it per neighbour cell: the same image, as with at least five
+/// cells per side a neighbour cell lies within `2L/5` and a wrapped one
+/// beyond `3L/5`. This form is the reference; with AVX-512 the same
+/// operations run in one register per quantity (`lane_times`), the same
+/// bits.
 #[cfg_attr(all(target_arch = "x86_64", target_feature = "avx512f"), allow(dead_code))]
 #[inline(always)]
 fn lane_times_portable<const D: usize, const MIN_IMAGE: bool>(
     body: &[Body<D>],
     lane: &[u32; LANES],
     now: f64,
-    xs: &[[f64; LANES]; D],
+    xi: &Vector<D>,
     vi: &Vector<D>,
     sigma: f64,
     length: f64,
@@ -1518,8 +1514,20 @@ fn lane_times_portable<const D: usize, const MIN_IMAGE: bool>(
         let bj = &body[lane[l] as usize];
         let dt = now - bj.t;
         for k in 0..D {
-            let r = bj.x[k] + bj.v[k] * dt - xs[k][l];
-            r12[k][l] = if MIN_IMAGE { minimum_image(r, half, length) } else { r };
+            let xj = bj.x[k] + bj.v[k] * dt;
+            let r = xj - xi[k];
+            r12[k][l] = if MIN_IMAGE {
+                minimum_image(r, half, length)
+            } else {
+                let shift = if r > half {
+                    -length
+                } else if r < -half {
+                    length
+                } else {
+                    0.0
+                };
+                xj - (xi[k] - shift)
+            };
             v12[k][l] = bj.v[k] - vi[k];
         }
     }
@@ -1538,7 +1546,7 @@ fn lane_times<const D: usize, const MIN_IMAGE: bool>(
     body: &[Body<D>],
     lane: &[u32; LANES],
     now: f64,
-    xs: &[[f64; LANES]; D],
+    xi: &Vector<D>,
     vi: &Vector<D>,
     sigma: f64,
     length: f64,
@@ -1563,15 +1571,20 @@ fn lane_times<const D: usize, const MIN_IMAGE: bool>(
         let (mut b, mut r2, mut v2) = (zero, zero, zero);
         for k in 0..D {
             let v = field(v0 + 8 * k);
-            let r =
-                _mm512_sub_pd(_mm512_add_pd(field(x0 + 8 * k), _mm512_mul_pd(v, dt)), _mm512_loadu_pd(xs[k].as_ptr()));
+            let xj = _mm512_add_pd(field(x0 + 8 * k), _mm512_mul_pd(v, dt));
+            let own = _mm512_set1_pd(xi[k]);
+            let r = _mm512_sub_pd(xj, own);
+            let below = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, _mm512_set1_pd(-half));
+            let above = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r, _mm512_set1_pd(half));
             let r = if MIN_IMAGE {
                 // minimum_image: (r + (L if r < −L/2)) − (L if r > L/2).
-                let up = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, _mm512_set1_pd(-half)), lengths);
-                let down = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(r, _mm512_set1_pd(half)), lengths);
+                let up = _mm512_maskz_mov_pd(below, lengths);
+                let down = _mm512_maskz_mov_pd(above, lengths);
                 _mm512_sub_pd(_mm512_add_pd(r, up), down)
             } else {
-                r
+                // x_j − (x_i − s), s = −L above, +L below, else 0.
+                let shift = _mm512_mask_mov_pd(_mm512_maskz_mov_pd(below, lengths), above, _mm512_set1_pd(-length));
+                _mm512_sub_pd(xj, _mm512_sub_pd(own, shift))
             };
             let w = _mm512_sub_pd(v, _mm512_set1_pd(vi[k]));
             // Left to right from the first term, as pair_times_or_inf sums.
@@ -1602,14 +1615,10 @@ fn lane_times<const D: usize, const MIN_IMAGE: bool>(
     out
 }
 
-/// Chunks of `LANES` in a cell scan's batch.
-const BATCH_CHUNKS: usize = MAX_NEIGHBOURS / LANES;
-
-/// Candidates of a cell scan gathered for [`lane_times`]: each member's
-/// index and the own position at the image of its cell, by chunk.
-struct Batch<const D: usize> {
+/// Candidates of a cell scan gathered for [`lane_times`] (which finds
+/// each one's image from its position).
+struct Batch {
     lane: [u32; MAX_NEIGHBOURS],
-    xs: [[[f64; LANES]; D]; BATCH_CHUNKS],
     len: usize,
 }
 
@@ -1741,27 +1750,36 @@ mod tests {
             let b = &body[i];
             let (xi, vi) = (b.x + b.v * (now - b.t), b.v);
             let lane: [u32; LANES] = core::array::from_fn(|_| (32.0 * (u() + 1.0)) as u32);
-            let xs: [[f64; LANES]; 3] = core::array::from_fn(|k| [xi[k]; LANES]);
-            let times = lane_times::<3, true>(&body, &lane, now, &xs, &vi, sigma, length);
+            let times = lane_times::<3, true>(&body, &lane, now, &xi, &vi, sigma, length);
             for l in 0..LANES {
                 let bj = &body[lane[l] as usize];
                 let r12 = (bj.x + bj.v * (now - bj.t) - xi).map(|r| minimum_image(r, 0.5 * length, length));
                 let t = now + pair_time_or_inf(&r12, &(bj.v - vi), sigma);
                 assert_eq!(times[l].to_bits(), t.to_bits(), "lane {l} of {lane:?} from {i}");
             }
-            let portable = lane_times_portable::<3, true>(&body, &lane, now, &xs, &vi, sigma, length);
+            let portable = lane_times_portable::<3, true>(&body, &lane, now, &xi, &vi, sigma, length);
             assert_eq!(times.map(f64::to_bits), portable.map(f64::to_bits));
-            // Cells: the own position shifted per lane, no minimum image.
-            let shifted: [[f64; LANES]; 3] =
-                core::array::from_fn(|k| core::array::from_fn(|_| xi[k] - length * (u() * 1.5).round()));
-            let times = lane_times::<3, false>(&body, &lane, now, &shifted, &vi, sigma, length);
+            // Cells: the own position shifted towards the body's image, as
+            // a scan shifting it per neighbour cell computes.
+            let times = lane_times::<3, false>(&body, &lane, now, &xi, &vi, sigma, length);
             for l in 0..LANES {
                 let bj = &body[lane[l] as usize];
-                let own = Vector::<3>::from_fn(|k, _| shifted[k][l]);
-                let t = now + pair_time_or_inf(&(bj.x + bj.v * (now - bj.t) - own), &(bj.v - vi), sigma);
+                let xj = bj.x + bj.v * (now - bj.t);
+                let own = Vector::<3>::from_fn(|k, _| {
+                    let r = xj[k] - xi[k];
+                    let shift = if r > 0.5 * length {
+                        -length
+                    } else if r < -0.5 * length {
+                        length
+                    } else {
+                        0.0
+                    };
+                    xi[k] - shift
+                });
+                let t = now + pair_time_or_inf(&(xj - own), &(bj.v - vi), sigma);
                 assert_eq!(times[l].to_bits(), t.to_bits(), "lane {l} of {lane:?} from {i}, shifted");
             }
-            let portable = lane_times_portable::<3, false>(&body, &lane, now, &shifted, &vi, sigma, length);
+            let portable = lane_times_portable::<3, false>(&body, &lane, now, &xi, &vi, sigma, length);
             assert_eq!(times.map(f64::to_bits), portable.map(f64::to_bits));
         }
     }
