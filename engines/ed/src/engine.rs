@@ -63,7 +63,9 @@ struct Body<const D: usize> {
 
 /// One particle's neighbour list: the centre it was built around, the
 /// count and the members, together (160 bytes) so that a scan, a shell exit
-/// or a removal reads one or two cache lines, not three arrays.
+/// or a removal reads one or two cache lines, not three arrays. The slots
+/// past the count hold the owner itself (no contact with itself), so that
+/// a scan loads eight slots as they are.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(32))]
 struct List<const D: usize> {
@@ -85,11 +87,11 @@ impl<const D: usize> List<D> {
         true
     }
 
-    /// Removes `j` if present, the last member taking its slot. All slots
-    /// are compared at once (a vector compare), the first match below the
-    /// count taken.
+    /// Removes `j` if present from the list of `owner`, the last member
+    /// taking its slot. All slots are compared at once (a vector compare),
+    /// the first match below the count taken.
     #[inline(always)]
-    fn remove(&mut self, j: u32) {
+    fn remove(&mut self, j: u32, owner: u32) {
         let mut found = 0u32;
         for (k, &m) in self.members.iter().enumerate() {
             found |= u32::from(m == j) << k;
@@ -98,6 +100,7 @@ impl<const D: usize> List<D> {
         if found != 0 {
             let last = self.len as usize - 1;
             self.members[found.trailing_zeros() as usize] = self.members[last];
+            self.members[last] = owner;
             self.len -= 1;
         }
     }
@@ -398,7 +401,7 @@ impl<const D: usize> EdEngine<D> {
             self.insert(i, c);
         }
         self.lists = if strategy == Strategy::NeighbourLists {
-            self.body.iter().map(|b| List { centre: b.x, len: 0, members: [NONE; MAX_NEIGHBOURS] }).collect()
+            (0..n).map(|i| List { centre: self.body[i].x, len: 0, members: [i as u32; MAX_NEIGHBOURS] }).collect()
         } else {
             Vec::new()
         };
@@ -486,13 +489,14 @@ impl<const D: usize> EdEngine<D> {
         // Leave the lists of the old neighbours.
         for k in 0..self.lists[i].len as usize {
             let j = self.lists[i].members[k] as usize;
-            self.lists[j].remove(i as u32);
+            self.lists[j].remove(i as u32, j as u32);
         }
         self.remove(i);
         let c = self.cell_of(&self.body[i].x);
         self.insert(i, c);
         self.lists[i].centre = self.body[i].x;
         self.lists[i].len = 0;
+        self.lists[i].members = [i as u32; MAX_NEIGHBOURS];
         if !self.gather_neighbours(i, false) {
             return self.setup(Strategy::Cells);
         }
@@ -532,9 +536,9 @@ impl<const D: usize> EdEngine<D> {
         let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
         for start in (0..n.div_ceil(LANES)).map(|c| c * LANES) {
             // Lanes past the end read `i` itself (r12 = 0: no contact).
-            let lane: [u32; LANES] = core::array::from_fn(|l| if start + l < n { list[start + l] } else { i as u32 });
+            let lane: &[u32; LANES] = list[start..start + LANES].try_into().unwrap();
             times[start..start + LANES]
-                .copy_from_slice(&lane_times::<D, true>(&self.body, &lane, now, &xi, &vi, sigma, length));
+                .copy_from_slice(&lane_times::<D, true>(&self.body, lane, now, &xi, &vi, sigma, length));
         }
         let pending = |(t, l): (f64, usize)| match l {
             NO_SLOT => exit,
@@ -681,7 +685,8 @@ impl<const D: usize> EdEngine<D> {
             }
         }
         for list in &mut self.lists {
-            for j in &mut list.members[..list.len as usize] {
+            // The owner in the free slots too.
+            for j in &mut list.members {
                 *j = new_of[*j as usize];
             }
         }
@@ -1345,8 +1350,9 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
         let lists: Vec<List<D>> = centre
             .iter()
             .zip(&lists)
-            .map(|(&centre, l)| {
-                let mut members = [NONE; MAX_NEIGHBOURS];
+            .enumerate()
+            .map(|(owner, (&centre, l))| {
+                let mut members = [owner as u32; MAX_NEIGHBOURS];
                 members[..l.len()].copy_from_slice(l);
                 List { centre, len: l.len() as u32, members }
             })
