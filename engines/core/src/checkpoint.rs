@@ -7,7 +7,7 @@ use crate::Vector;
 use sha2::{Digest, Sha256};
 
 /// First bytes of every sealed snapshot (format version in the last two).
-const MAGIC: &[u8; 8] = b"HSCKPT03";
+const MAGIC: &[u8; 8] = b"HSCKPT04";
 
 /// A snapshot that cannot be read back.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -23,17 +23,26 @@ const RAPID_FRACTION: f64 = 1e-10;
 /// so that neighbours stay close in memory as the gas diffuses.
 const RESORT_COLLISIONS_PER_PARTICLE: u64 = 8;
 
-/// Shell of the neighbour lists, in diameters: a list holds every particle
-/// whose list centre lies within `σ (1 + SHELL)`, and is rebuilt when its
-/// particle has moved `σ SHELL / 2` from its centre (EDMD's "Single" scheme).
-const SHELL: f64 = 0.5;
+/// Shell of the neighbour lists, in diameters (`shell` of the engine): a
+/// list holds every particle whose list centre lies within `σ (1 + shell)`,
+/// and is rebuilt when its particle has moved `σ shell / 2` from its centre
+/// (EDMD's "Single" scheme). In 3D the shell is chosen so that a list holds
+/// about `LIST_MEMBERS` on average, `8ν (1 + shell)^3`: a wider shell means
+/// fewer rebuilds but more members per scan, and two chunks of eight is
+/// where that balance lies (measured at N = 8788: ν = 0.4 fastest near
+/// shell 0.7, ν = 0.5 near 0.6 and 8 % faster there than at 0.5, ν = 0.6
+/// at 0.5 or below). In 2D it stays 0.5.
+const LIST_MEMBERS: f64 = 16.0;
+const SHELL_2D: f64 = 0.5;
+const SHELL_RANGE: (f64, f64) = (0.25, 0.8);
 /// Pairs per step of the branch-free list scan (one AVX-512 register).
 const LANES: usize = 8;
 /// Capacity of one neighbour list; a denser packing than ever fits (about
 /// 20 at random close packing) switches the run back to cells.
 const MAX_NEIGHBOURS: usize = 32;
 /// From this volume fraction on, neighbour lists beat cells (measured in
-/// 3D: cells about 1.3× faster at ν = 0.25, lists about 1.8× at ν = 0.5).
+/// 3D at N = 8788: cells 1.19× faster at ν = 0.3, lists 1.06× at 0.35 and
+/// 1.24× at 0.4).
 const LISTS_FROM_VOLUME_FRACTION: f64 = 0.35;
 
 /// How the engine finds the possible partners of a particle.
@@ -42,7 +51,7 @@ pub enum Strategy {
     /// Cells of width ≥ σ with cell-crossing events; scans `3^D` cells.
     Cells,
     /// Per-particle neighbour lists with a shell, rebuilt from cells of
-    /// width ≥ σ(1 + SHELL) when the particle leaves its shell; scans only
+    /// width ≥ σ(1 + shell) when the particle leaves its shell; scans only
     /// the list. Cheaper in dense gases, where particles rarely leave it.
     NeighbourLists,
 }
@@ -187,6 +196,8 @@ pub struct EdEngine<const D: usize> {
 
     strategy: Strategy,
     sigma_max: f64,
+    /// Neighbour-list shell in diameters (see `LIST_MEMBERS`).
+    shell: f64,
     /// Neighbour lists (empty with cells).
     lists: Vec<List<D>>,
 
@@ -323,6 +334,7 @@ impl<const D: usize> EdEngine<D> {
             next_resort: 0,
             strategy: Strategy::Cells,
             sigma_max,
+            shell: SHELL_2D,
             lists: Vec::new(),
             // The cells are sized and filled by `setup`.
             ncell: 1,
@@ -338,6 +350,10 @@ impl<const D: usize> EdEngine<D> {
         };
         e.update_rapid_dt();
         let nu = n as f64 * hardsoft_core::geometry::particle_volume(D, frame.diameter) / frame.pbox.volume(D);
+        if D == 3 {
+            let shell = (LIST_MEMBERS / (8.0 * nu)).cbrt() - 1.0;
+            e.shell = shell.clamp(SHELL_RANGE.0, SHELL_RANGE.1);
+        }
         let lists = growth == 0.0 && nu >= LISTS_FROM_VOLUME_FRACTION;
         e.setup(if lists { Strategy::NeighbourLists } else { Strategy::Cells });
         Ok(e)
@@ -364,16 +380,16 @@ impl<const D: usize> EdEngine<D> {
             b.t = t;
             b.x = self.pbox.wrap(b.x);
         }
-        let reach = self.sigma_max * (1.0 + SHELL);
-        // Lists: a pair of list members, each within σ SHELL/2 of its
-        // centre, lies within σ (1 + 2 SHELL) at the image its list was
+        let reach = self.sigma_max * (1.0 + self.shell);
+        // Lists: a pair of list members, each within σ shell/2 of its
+        // centre, lies within σ (1 + 2 shell) at the image its list was
         // built through; `scan_list` takes the minimum image, which is that
         // image (and the one the pair collides through) only while this is
         // below L/2. The list cells see each member at its one image when
         // there are at least three per side (their reach ≤ one width). With
-        // SHELL < 1 the second implies the first; both are kept explicit.
+        // shell < 1 the second implies the first; both are kept explicit.
         let lists_fit = (self.length / reach).floor() >= 3.0
-            && self.length > 2.0 * self.sigma_max * (1.0 + 2.0 * SHELL)
+            && self.length > 2.0 * self.sigma_max * (1.0 + 2.0 * self.shell)
             && self.growth == 0.0;
         let strategy = if lists_fit { strategy } else { Strategy::Cells };
         let width = if strategy == Strategy::Cells { self.sigma_max } else { reach };
@@ -387,8 +403,7 @@ impl<const D: usize> EdEngine<D> {
         // ν = 0.05). Such boxes use one cell. The cell scan also takes each
         // neighbour's image from its position (see `lane_times_portable`),
         // which needs five cells per side (list cells keep four).
-        let fewest = if strategy == Strategy::Cells { MIN_CELLS_PER_SIDE } else { 4 };
-        self.ncell = if ncell < fewest { 1 } else { ncell.min(MAX_CELLS_PER_SIDE) };
+        self.ncell = if ncell < fewest_cells_per_side(strategy) { 1 } else { ncell.min(MAX_CELLS_PER_SIDE) };
         self.cell_divisor = Divisor::new(self.ncell);
         self.cell_width = self.length / self.ncell as f64;
         self.head = vec![NONE; self.ncell.pow(D as u32)];
@@ -436,7 +451,7 @@ impl<const D: usize> EdEngine<D> {
     /// `only_higher`, only partners of higher index (to build all lists
     /// once). False when a list is full.
     fn gather_neighbours(&mut self, i: usize, only_higher: bool) -> bool {
-        let reach = self.sigma_max * (1.0 + SHELL);
+        let reach = self.sigma_max * (1.0 + self.shell);
         let reach2 = reach * reach;
         let ci = self.lists[i].centre;
         let coords = self.cell_coords(self.body[i].cell as usize);
@@ -503,12 +518,12 @@ impl<const D: usize> EdEngine<D> {
         self.repredict(i);
     }
 
-    /// Time when `i` reaches the edge of its shell, `|x − centre| = σ SHELL/2`
+    /// Time when `i` reaches the edge of its shell, `|x − centre| = σ shell/2`
     /// (from its clock).
     fn shell_exit(&self, i: usize) -> f64 {
         let b = &self.body[i];
         let d = b.x - self.lists[i].centre;
-        let half = 0.5 * SHELL * self.sigma_max;
+        let half = 0.5 * self.shell * self.sigma_max;
         let (bb, v2) = (d.dot(&b.v), b.v.norm_squared());
         if v2 == 0.0 {
             return f64::INFINITY;
@@ -1221,7 +1236,7 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
         for x in [self.length, self.mass, c.restitution, c.contact_time, self.sigma_ref, self.growth, self.t_ref] {
             e.f64(x);
         }
-        for x in [self.sigma_max, self.cell_width, self.time, self.virial, self.rapid_dt] {
+        for x in [self.sigma_max, self.shell, self.cell_width, self.time, self.virial, self.rapid_dt] {
             e.f64(x);
         }
         e.usize(self.ncell);
@@ -1255,7 +1270,7 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
         e.u32s(&self.rapid.iter().map(|&r| u32::from(r)).collect::<Vec<_>>());
         e.u32s(&self.id);
         e.vectors(&self.lists.iter().map(|l| l.centre).collect::<Vec<_>>());
-        // The members only: a list's slots past its count are never read.
+        // The members only: a list's slots past its count hold its owner.
         e.seq(&self.lists, |e, l| e.u32s(&l.members[..l.len as usize]));
         e.u32s(&self.head);
         self.queue.save(e);
@@ -1273,7 +1288,8 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
         }
         let (length, mass, restitution, contact_time) = (d.f64()?, d.f64()?, d.f64()?, d.f64()?);
         let (sigma_ref, growth, t_ref) = (d.f64()?, d.f64()?, d.f64()?);
-        let (sigma_max, cell_width, time, virial, rapid_dt) = (d.f64()?, d.f64()?, d.f64()?, d.f64()?, d.f64()?);
+        let (sigma_max, shell) = (d.f64()?, d.f64()?);
+        let (cell_width, time, virial, rapid_dt) = (d.f64()?, d.f64()?, d.f64()?, d.f64()?);
         let ncell = d.usize()?;
         let strategy = match d.u8()? {
             0 => Strategy::Cells,
@@ -1335,6 +1351,14 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
         if ncell == 0 || ncell > MAX_CELLS_PER_SIDE || ncells != Some(head.len()) {
             return Err(invalid(format!("{} cell heads for {ncell}^{D} cells", head.len())));
         }
+        // `setup` lays out one cell or enough for the scans' images.
+        let fewest = fewest_cells_per_side(strategy);
+        if ncell != 1 && ncell < fewest {
+            return Err(invalid(format!("{ncell} cells per side with {strategy:?} (1 or at least {fewest})")));
+        }
+        if !(SHELL_RANGE.0..=SHELL_RANGE.1).contains(&shell) {
+            return Err(invalid(format!("list shell {shell} (allowed {} to {})", SHELL_RANGE.0, SHELL_RANGE.1)));
+        }
         // Indices out of range would panic later; refuse them here.
         let particle = |j: u32| j == NONE || (j as usize) < n;
         let mut seen = vec![false; n];
@@ -1375,6 +1399,7 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             next_resort,
             strategy,
             sigma_max,
+            shell,
             lists,
             ncell,
             cell_divisor: Divisor::new(ncell),
@@ -1388,11 +1413,6 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             rapid_dt,
         };
         e.images = e.one_cell_images();
-        if e.strategy == Strategy::Cells && (2..MIN_CELLS_PER_SIDE).contains(&e.ncell) {
-            // Written by a build that kept cells down to four per side: the
-            // cells and predictions anew (the same physics, new round-off).
-            e.setup(Strategy::Cells);
-        }
         Ok(e)
     }
 }
@@ -1424,6 +1444,14 @@ const MAX_CELLS_PER_SIDE: usize = 1 << 10;
 /// At least this many cells per side with cells (fewer: one cell), so that
 /// a neighbour cell's member is the nearest image of itself.
 const MIN_CELLS_PER_SIDE: usize = 5;
+
+/// Fewest cells per side `setup` lays out for `strategy` (below: one).
+fn fewest_cells_per_side(strategy: Strategy) -> usize {
+    match strategy {
+        Strategy::Cells => MIN_CELLS_PER_SIDE,
+        Strategy::NeighbourLists => 4,
+    }
+}
 
 /// Division by a fixed `n ≤ 2^10` of numbers `c < 2^30` as a multiply
 /// and a shift: `q = ⌊c m / 2^k⌋` with `k = 30 + ⌈log2 n⌉` and
