@@ -3,7 +3,9 @@
 //! so they process events in the same order.
 //!
 //! - [`Calendar`] (after Paul 2007): buckets of a fixed width in time,
-//!   O(1) per update; only the current bucket is ordered (a binary heap).
+//!   O(1) per update; only the current bucket is ordered (a sorted array,
+//!   sorted once when it comes up: a binary heap's sift on every pop
+//!   mispredicted a branch per level).
 //!   The width follows the event rate, so a cooling gas whose time scales
 //!   slow by decades keeps a few events per bucket.
 //! - [`Tournament`]: a tournament tree, O(log N) per update; kept as the
@@ -11,17 +13,16 @@
 
 use hardsoft_core::{CheckpointError, Dec, Enc};
 use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 
 /// Not in any bucket (key infinite).
 const NOWHERE: u32 = u32::MAX;
 /// In the ordered current bucket.
-const IN_HEAP: u32 = u32::MAX - 1;
+const IN_CURRENT: u32 = u32::MAX - 1;
 /// Events per bucket the width aims at.
 const EVENTS_PER_BUCKET: f64 = 8.0;
 
-/// A heap entry: ordered so that `BinaryHeap` pops the smallest time, ties
-/// to the lower particle.
+/// An entry of the current bucket: ordered so that the smallest time, ties
+/// to the lower particle, is the greatest (the last of the sorted bucket).
 #[derive(Clone, Copy, Debug)]
 struct Entry(f64, u32);
 
@@ -54,7 +55,8 @@ struct Node {
 pub struct Calendar {
     node: Vec<Node>,
     /// Where each particle's event is: a bucket of the ring, the overflow
-    /// list (`nb`), the heap, or nowhere; with links in its bucket's list.
+    /// list (`nb`), the current bucket, or nowhere; with links in its
+    /// bucket's list.
     place: Vec<u32>,
     /// List heads: `nb` ring buckets, then the overflow list.
     heads: Vec<u32>,
@@ -69,7 +71,9 @@ pub struct Calendar {
     turn_start: u64,
     /// Events taken from the queue during this turn (for the width).
     popped: u64,
-    heap: BinaryHeap<Entry>,
+    /// The current bucket's events, ascending (the next event last); each
+    /// particle with place `IN_CURRENT` exactly once.
+    current: Vec<Entry>,
     live: usize,
 }
 
@@ -87,7 +91,7 @@ impl Calendar {
             cur: 0,
             turn_start: 0,
             popped: 0,
-            heap: BinaryHeap::new(),
+            current: Vec::new(),
             live: 0,
         }
     }
@@ -139,7 +143,7 @@ impl Calendar {
     pub fn heap_bytes(&self) -> usize {
         std::mem::size_of::<Node>() * self.node.capacity()
             + 4 * (self.place.capacity() + self.heads.capacity())
-            + std::mem::size_of::<Entry>() * self.heap.capacity()
+            + std::mem::size_of::<Entry>() * self.current.capacity()
     }
 
     /// Re-buckets every event with the origin at `now` and bucket `width`.
@@ -151,7 +155,7 @@ impl Calendar {
         self.turn_start = 0;
         self.popped = 0;
         self.live = 0;
-        self.heap.clear();
+        self.current.clear();
         self.heads.fill(NOWHERE);
         self.place.fill(NOWHERE);
         for i in 0..self.node.len() {
@@ -204,8 +208,7 @@ impl Calendar {
         }
         match self.place[i] {
             NOWHERE => {}
-            // Left in the heap: stale now that the key differs.
-            IN_HEAP => {}
+            IN_CURRENT => self.leave_current(i, old),
             _ => self.unlink(i),
         }
         if old.is_finite() {
@@ -219,8 +222,11 @@ impl Calendar {
         self.live += 1;
         let a = self.bucket(t);
         if a == self.cur {
-            self.heap.push(Entry(t, i as u32));
-            self.place[i] = IN_HEAP;
+            // Rare: an event due within the current bucket.
+            let e = Entry(t, i as u32);
+            let at = self.current.partition_point(|x| *x < e);
+            self.current.insert(at, e);
+            self.place[i] = IN_CURRENT;
         } else if a < self.turn_start + self.nb as u64 {
             self.link(i, (a % self.nb as u64) as usize);
         } else {
@@ -228,16 +234,29 @@ impl Calendar {
         }
     }
 
+    /// Takes `i` (key `key`) out of the current bucket: mostly the last
+    /// entry, the event just taken.
+    #[inline(always)]
+    fn leave_current(&mut self, i: usize, key: f64) {
+        let e = Entry(key, i as u32);
+        match self.current.last() {
+            Some(&Entry(_, j)) if j as usize == i => {
+                self.current.pop();
+            }
+            _ => {
+                let at = self.current.partition_point(|x| *x < e);
+                debug_assert_eq!(self.current[at].1 as usize, i);
+                self.current.remove(at);
+            }
+        }
+    }
+
     /// The particle with the smallest key and that key (∞ when none).
     #[inline]
     pub fn min(&mut self) -> (usize, f64) {
         loop {
-            while let Some(&Entry(t, i)) = self.heap.peek() {
-                let iu = i as usize;
-                if self.place[iu] == IN_HEAP && self.node[iu].key == t {
-                    return (iu, t);
-                }
-                self.heap.pop();
+            if let Some(&Entry(t, i)) = self.current.last() {
+                return (i as usize, t);
             }
             if self.live == 0 {
                 return (0, f64::INFINITY);
@@ -278,9 +297,11 @@ impl Calendar {
         while j != NOWHERE {
             let ju = j as usize;
             j = self.node[ju].next;
-            self.heap.push(Entry(self.node[ju].key, ju as u32));
-            self.place[ju] = IN_HEAP;
+            self.current.push(Entry(self.node[ju].key, ju as u32));
+            self.place[ju] = IN_CURRENT;
         }
+        // A total order (particles differ), so the same sort every time.
+        self.current.sort_unstable();
     }
 
     /// Counts one event taken (for the width adaptation).
@@ -289,8 +310,7 @@ impl Calendar {
         self.popped += 1;
     }
 
-    /// Every field as it is (a checkpoint). The heap is written in its own
-    /// layout, stale entries included, and comes back in that layout.
+    /// Every field as it is (a checkpoint), the current bucket in its order.
     pub fn save(&self, e: &mut Enc) {
         e.f64s(&self.node.iter().map(|n| n.key).collect::<Vec<_>>());
         e.u32s(&self.place);
@@ -304,8 +324,7 @@ impl Calendar {
             e.u64(x);
         }
         e.usize(self.live);
-        let heap: Vec<Entry> = self.heap.iter().copied().collect();
-        e.seq(&heap, |e, &Entry(t, i)| {
+        e.seq(&self.current, |e, &Entry(t, i)| {
             e.f64(t);
             e.u32(i);
         });
@@ -316,7 +335,7 @@ impl Calendar {
         let (key, place, next, prev, heads) = (d.f64s()?, d.u32s()?, d.u32s()?, d.u32s()?, d.u32s()?);
         let (origin, width, inv_width) = (d.f64()?, d.f64()?, d.f64()?);
         let (cur, turn_start, popped, live) = (d.u64()?, d.u64()?, d.u64()?, d.usize()?);
-        let heap = d.seq(12, |d| Ok(Entry(d.f64()?, d.u32()?)))?;
+        let current = d.seq(12, |d| Ok(Entry(d.f64()?, d.u32()?)))?;
         let nb = heads.len().wrapping_sub(1);
         let invalid = |what: String| Err(CheckpointError::Invalid(format!("event calendar: {what}")));
         if [key.len(), place.len(), next.len(), prev.len()].iter().any(|&l| l != n) {
@@ -332,17 +351,23 @@ impl Calendar {
             return invalid(format!("{} list heads", heads.len()));
         }
         let link_ok = |l: &u32| *l == NOWHERE || (*l as usize) < n;
-        let place_ok = |p: &u32| *p == NOWHERE || *p == IN_HEAP || (*p as usize) <= nb;
+        let place_ok = |p: &u32| *p == NOWHERE || *p == IN_CURRENT || (*p as usize) <= nb;
         if !(next.iter().chain(&prev).chain(&heads).all(link_ok) && place.iter().all(place_ok)) {
             return invalid("a link or place out of range".into());
         }
-        if heap.iter().any(|e| e.1 as usize >= n) || live != key.iter().filter(|k| k.is_finite()).count() {
-            return invalid("heap entries or the live count do not fit the keys".into());
+        // The current bucket: every particle placed there once, at its key,
+        // in order.
+        let in_current = place.iter().filter(|&&p| p == IN_CURRENT).count();
+        let fits = current.len() == in_current
+            && current
+                .iter()
+                .all(|e| (e.1 as usize) < n && place[e.1 as usize] == IN_CURRENT && key[e.1 as usize] == e.0)
+            && current.windows(2).all(|w| w[0] < w[1]);
+        if !fits || live != key.iter().filter(|k| k.is_finite()).count() {
+            return invalid("the current bucket or the live count do not fit the keys".into());
         }
-        // `From<Vec>` leaves a valid heap's layout as it is.
-        let heap = BinaryHeap::from(heap);
         let node = key.iter().zip(&next).zip(&prev).map(|((&key, &next), &prev)| Node { key, next, prev }).collect();
-        Ok(Self { node, place, heads, nb, origin, width, inv_width, cur, turn_start, popped, heap, live })
+        Ok(Self { node, place, heads, nb, origin, width, inv_width, cur, turn_start, popped, current, live })
     }
 }
 
@@ -480,7 +505,7 @@ mod tests {
     #[test]
     fn a_loaded_calendar_continues_as_the_saved_one() {
         // Saved at every step of a run that crosses ring turns and
-        // re-origins, with ties and stale heap entries.
+        // re-origins, with ties and events due within the current bucket.
         let n = 300;
         let mut a = Calendar::new(n);
         let mut x: u64 = 5;
