@@ -12,6 +12,7 @@ pub mod engine;
 pub mod geometry;
 pub mod lattice;
 pub mod scene;
+pub mod simd;
 pub mod state;
 pub mod theory;
 pub mod xyz;
@@ -24,6 +25,7 @@ pub use config::{InitConfig, MdConfig};
 pub use engine::{Engine, EngineError, Target};
 pub use geometry::PeriodicBox;
 pub use scene::{Scene, SceneError};
+pub use simd::{cpu_description, SimdError, SimdPath};
 pub use state::State;
 
 /// Bytes a vector holds on the heap (its capacity), for the engines'

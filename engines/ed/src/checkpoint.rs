@@ -181,6 +181,8 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             id,
             next_resort,
             strategy,
+            // Chosen anew: the resuming machine may differ (same bits).
+            simd: hardsoft_core::SimdPath::chosen().map_err(|e| CheckpointError::Invalid(e.to_string()))?,
             sigma_max,
             shell,
             lists,

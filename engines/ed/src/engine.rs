@@ -12,7 +12,7 @@ use crate::lists::{LISTS_FROM_VOLUME_FRACTION, LIST_MEMBERS, SHELL_2D, SHELL_RAN
 use crate::queue::Calendar;
 pub use crate::state::{EdConfig, EdCounters, EdEngine, Strategy};
 use crate::types::{Body, Events, List, MAX_NEIGHBOURS, NONE, NO_EVENT, NO_EVENTS};
-use hardsoft_core::{Engine, EngineError, State, Target, Vector};
+use hardsoft_core::{Engine, EngineError, SimdError, SimdPath, State, Target, Vector};
 
 /// How many back-to-back collisions of one particle, each following the
 /// previous within [`RAPID_FRACTION`] of the mean free time, count as
@@ -135,6 +135,7 @@ impl<const D: usize> EdEngine<D> {
             id: (0..n as u32).collect(),
             next_resort: 0,
             strategy: Strategy::Cells,
+            simd: SimdPath::chosen().map_err(|e| EngineError::Config(e.to_string()))?,
             sigma_max,
             shell: SHELL_2D,
             lists: Vec::new(),
@@ -164,6 +165,19 @@ impl<const D: usize> EdEngine<D> {
     /// The partner search in use.
     pub fn strategy(&self) -> Strategy {
         self.strategy
+    }
+
+    /// The SIMD path of the pair scans: the widest the CPU has, or the one
+    /// `HARDSOFT_SIMD` forces (see [`SimdPath::chosen`]).
+    pub fn simd(&self) -> SimdPath {
+        self.simd
+    }
+
+    /// Switches the SIMD path (every path gives the same events to the last
+    /// bit); refused if the CPU lacks it.
+    pub fn set_simd(&mut self, path: SimdPath) -> Result<(), SimdError> {
+        self.simd = SimdPath::forced(path.name())?;
+        Ok(())
     }
 
     /// Switches the partner search (for benchmarks; the engine chooses by
@@ -203,7 +217,7 @@ impl<const D: usize> EdEngine<D> {
         // a pair could switch images without any event and collide unseen
         // (measured: overlaps up to 0.87σ in 10^5 collisions at N = 3–5,
         // ν = 0.05). Such boxes use one cell. The cell scan also takes each
-        // neighbour's image from its position (see `lane_times_portable`),
+        // neighbour's image from its position (see `Kernels::lane_times`),
         // which needs five cells per side (list cells keep four).
         self.ncell = if ncell < fewest_cells_per_side(strategy) { 1 } else { ncell.min(MAX_CELLS_PER_SIDE) };
         self.cell_divisor = Divisor::new(self.ncell);

@@ -1,11 +1,16 @@
 //! The scans that predict a particle's next collisions: over the
-//! neighbour cells, over its neighbour list, or over a one-cell box.
+//! neighbour cells, over its neighbour list, or over a one-cell box. The
+//! cell and list scans are compiled once per SIMD path, each inside a
+//! function built for that path's instructions, and [`EdEngine::scan`]
+//! calls the one of the engine's path (one predictable branch per scan).
 
 use crate::collision::{minimum_image, pair_time, pair_time_within};
-use crate::kernels::{earliest_two, lane_times, Batch};
+#[cfg(target_arch = "x86_64")]
+use crate::kernels::{Avx2, Avx512};
+use crate::kernels::{Batch, Kernels, Portable};
 use crate::state::{EdEngine, Strategy};
-use crate::types::{Events, Pending, LANES, MAX_NEIGHBOURS, NONE, NO_SLOT};
-use hardsoft_core::Vector;
+use crate::types::{Body, Events, Pending, LANES, MAX_NEIGHBOURS, NONE, NO_SLOT};
+use hardsoft_core::{SimdPath, Vector};
 
 impl<const D: usize> EdEngine<D> {
     /// Looks for the earliest collision of `i` with the particles of the
@@ -13,12 +18,47 @@ impl<const D: usize> EdEngine<D> {
     /// after a crossing), from the current time; keeps the best in `i`'s
     /// slot (`exit` bounds it with lists: the shell exit).
     pub(crate) fn scan(&mut self, i: usize, entered: Option<usize>, exit: f64) {
+        match self.simd {
+            // SAFETY: the engine's path is one the CPU has (checked when it
+            // was chosen, `SimdPath::chosen` / `set_simd`).
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx512 => unsafe { self.scan_avx512(i, entered, exit) },
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx2 => unsafe { self.scan_avx2(i, entered, exit) },
+            _ => self.scan_with::<Portable>(i, entered, exit),
+        }
+    }
+
+    /// [`Self::scan`] compiled for AVX-512F.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx2")]
+    fn scan_avx512(&mut self, i: usize, entered: Option<usize>, exit: f64) {
+        self.scan_with::<Avx512>(i, entered, exit);
+    }
+
+    /// [`Self::scan`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn scan_avx2(&mut self, i: usize, entered: Option<usize>, exit: f64) {
+        self.scan_with::<Avx2>(i, entered, exit);
+    }
+
+    /// [`Self::scan`] with the kernels `K`, inlined into the caller (so
+    /// into code compiled for `K`'s instructions).
+    #[inline(always)]
+    fn scan_with<K: Kernels>(&mut self, i: usize, entered: Option<usize>, exit: f64) {
         if self.strategy == Strategy::NeighbourLists {
-            return self.scan_list(i, exit);
+            return self.scan_list::<K>(i, exit);
         }
         if self.ncell == 1 {
             return self.scan_box(i);
         }
+        self.scan_cells::<K>(i, entered);
+    }
+
+    /// [`Self::scan`] over the neighbour cells.
+    #[inline(always)]
+    fn scan_cells<K: Kernels>(&mut self, i: usize, entered: Option<usize>) {
         let now = self.time;
         let xi = self.position_at(i, now);
         let vi = self.body[i].v;
@@ -41,57 +81,7 @@ impl<const D: usize> EdEngine<D> {
         // batches of up to 32 (see `scan_list`); while compressing, one by
         // one with the growing diameter.
         let mut batch = Batch { lane: [i as u32; MAX_NEIGHBOURS], len: 0 };
-        let flush = |batch: &mut Batch, first: &mut Pending, second: &mut Pending| {
-            let n = batch.len;
-            let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
-            for c in 0..n.div_ceil(LANES) {
-                let start = c * LANES;
-                let lane: &[u32; LANES] = batch.lane[start..start + LANES].try_into().unwrap();
-                times[start..start + LANES]
-                    .copy_from_slice(&lane_times::<D, false>(body, lane, now, &xi, &vi, sigma, length));
-            }
-            let found = earliest_two(&times, second.time);
-            let pending = |(t, l): (f64, usize)| {
-                let j = batch.lane[l];
-                Pending { time: t, partner: j, stamp: stamp[j as usize] }
-            };
-            // The batch comes after the events so far: at a tie they stay.
-            match found {
-                [(_, NO_SLOT), _] => {}
-                [a, b] if a.0 < first.time => {
-                    *second = if b.1 != NO_SLOT && b.0 < first.time { pending(b) } else { *first };
-                    *first = pending(a);
-                }
-                [a, _] => *second = pending(a),
-            }
-            // Empty again: every lane `i` itself (no contact), so that the
-            // lanes past the count need no filling.
-            *batch = Batch { lane: [i as u32; MAX_NEIGHBOURS], len: 0 };
-        };
-        let mut visit = |mut j: u32, xs: Vector<D>, first: &mut Pending, second: &mut Pending| {
-            while j != NONE {
-                let (j0, ju) = (j, j as usize);
-                let bj = &body[ju];
-                j = bj.next;
-                if growth == 0.0 {
-                    let n = batch.len;
-                    batch.lane[n] = j0;
-                    batch.len += 1;
-                    if batch.len == MAX_NEIGHBOURS {
-                        flush(&mut batch, first, second);
-                    }
-                    continue;
-                }
-                if ju == i {
-                    continue;
-                }
-                let r12 = bj.x + bj.v * (now - bj.t) - xs;
-                let v12 = bj.v - vi;
-                if let Some(dt) = pair_time_within(&r12, &v12, sigma, growth, second.time - now) {
-                    rank(first, second, now + dt, j0, stamp);
-                }
-            }
-        };
+        let frame = Frame { i: i as u32, now, xi, vi, sigma, length };
         // Own position shifted to each neighbour cell's image; in 2D the
         // third axis is a single layer. All heads are read first, without a
         // branch (independent loads that overlap), then only the occupied
@@ -124,10 +114,31 @@ impl<const D: usize> EdEngine<D> {
         while occupied != 0 {
             let k = occupied.trailing_zeros() as usize;
             occupied &= occupied - 1;
-            visit(heads[k], shifted[k], &mut first, &mut second);
+            let (mut j, xs) = (heads[k], shifted[k]);
+            while j != NONE {
+                let (j0, ju) = (j, j as usize);
+                let bj = &body[ju];
+                j = bj.next;
+                if growth == 0.0 {
+                    batch.lane[batch.len] = j0;
+                    batch.len += 1;
+                    if batch.len == MAX_NEIGHBOURS {
+                        flush::<K, D>(&mut batch, &frame, body, stamp, &mut first, &mut second);
+                    }
+                    continue;
+                }
+                if ju == i {
+                    continue;
+                }
+                let r12 = bj.x + bj.v * (now - bj.t) - xs;
+                let v12 = bj.v - vi;
+                if let Some(dt) = pair_time_within(&r12, &v12, sigma, growth, second.time - now) {
+                    rank(&mut first, &mut second, now + dt, j0, stamp);
+                }
+            }
         }
         if batch.len > 0 {
-            flush(&mut batch, &mut first, &mut second);
+            flush::<K, D>(&mut batch, &frame, body, stamp, &mut first, &mut second);
         }
         self.events[i] = Events([first, second]);
     }
@@ -137,7 +148,8 @@ impl<const D: usize> EdEngine<D> {
     /// [`pair_times_or_inf`](crate::collision::pair_times_or_inf)); only
     /// the few lanes sooner than the runner-up are ranked, in list order,
     /// so the result is that of ranking every member one by one.
-    pub(crate) fn scan_list(&mut self, i: usize, exit: f64) {
+    #[inline(always)]
+    fn scan_list<K: Kernels>(&mut self, i: usize, exit: f64) {
         let now = self.time;
         let xi = self.position_at(i, now);
         let vi = self.body[i].v;
@@ -152,20 +164,22 @@ impl<const D: usize> EdEngine<D> {
         for start in (0..n.div_ceil(LANES)).map(|c| c * LANES) {
             // Lanes past the end read `i` itself (r12 = 0: no contact).
             let lane: &[u32; LANES] = list[start..start + LANES].try_into().unwrap();
+            // SAFETY: `K` is the engine's path (see `scan`).
             times[start..start + LANES]
-                .copy_from_slice(&lane_times::<D, true>(&self.body, lane, now, &xi, &vi, sigma, length));
+                .copy_from_slice(&unsafe { K::lane_times::<D, true>(&self.body, lane, now, &xi, &vi, sigma, length) });
         }
         let pending = |(t, l): (f64, usize)| match l {
             NO_SLOT => exit,
             l => Pending { time: t, partner: list[l], stamp: self.stamp[list[l] as usize] },
         };
-        let [first, second] = earliest_two(&times, exit.time);
+        // SAFETY: as above.
+        let [first, second] = unsafe { K::earliest_two(&times, exit.time) };
         self.events[i] = Events([pending(first), pending(second)]);
     }
 
     /// [`Self::scan`] for a box that is one cell: every particle, at the
     /// `3^D` images around the minimum image (see `cell_exit`).
-    pub(crate) fn scan_box(&mut self, i: usize) {
+    fn scan_box(&mut self, i: usize) {
         let now = self.time;
         let xi = self.position_at(i, now);
         let vi = self.body[i].v;
@@ -197,6 +211,59 @@ impl<const D: usize> EdEngine<D> {
     }
 }
 
+/// What a cell scan times its batches from: the particle `i`, now, at
+/// `xi` with `vi`.
+struct Frame<const D: usize> {
+    i: u32,
+    now: f64,
+    xi: Vector<D>,
+    vi: Vector<D>,
+    sigma: f64,
+    length: f64,
+}
+
+/// Times a cell scan's batch and ranks it after the events so far, then
+/// empties it. A function, not a closure, so that it inlines into the
+/// scan compiled for `K`'s instructions (a closure is a function of its
+/// own, built without them).
+#[inline(always)]
+fn flush<K: Kernels, const D: usize>(
+    batch: &mut Batch,
+    f: &Frame<D>,
+    body: &[Body<D>],
+    stamp: &[u32],
+    first: &mut Pending,
+    second: &mut Pending,
+) {
+    let n = batch.len;
+    let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
+    for c in 0..n.div_ceil(LANES) {
+        let start = c * LANES;
+        let lane: &[u32; LANES] = batch.lane[start..start + LANES].try_into().unwrap();
+        // SAFETY: `K` is the engine's path (see `EdEngine::scan`).
+        let t = unsafe { K::lane_times::<D, false>(body, lane, f.now, &f.xi, &f.vi, f.sigma, f.length) };
+        times[start..start + LANES].copy_from_slice(&t);
+    }
+    // SAFETY: as above.
+    let found = unsafe { K::earliest_two(&times, second.time) };
+    let pending = |(t, l): (f64, usize)| {
+        let j = batch.lane[l];
+        Pending { time: t, partner: j, stamp: stamp[j as usize] }
+    };
+    // The batch comes after the events so far: at a tie they stay.
+    match found {
+        [(_, NO_SLOT), _] => {}
+        [a, b] if a.0 < first.time => {
+            *second = if b.1 != NO_SLOT && b.0 < first.time { pending(b) } else { *first };
+            *first = pending(a);
+        }
+        [a, _] => *second = pending(a),
+    }
+    // Empty again: every lane `i` itself (no contact), so that the lanes
+    // past the count need no filling.
+    *batch = Batch { lane: [f.i; MAX_NEIGHBOURS], len: 0 };
+}
+
 /// Keeps the two earliest collisions of a scan. The partner is not told: if
 /// the pair's time comes first, this particle's event carries the
 /// collision; if the partner collides before, its stamp makes the event
@@ -217,7 +284,6 @@ pub(crate) fn rank(first: &mut Pending, second: &mut Pending, t: f64, j: u32, st
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kernels::earliest_two_portable;
     use crate::types::NO_EVENT;
 
     #[test]
@@ -240,8 +306,8 @@ mod tests {
             }
             let slot = |p: Pending| if p.partner == NONE { NO_SLOT } else { p.partner as usize };
             let expect = [(first.time, slot(first)), (second.time, slot(second))];
-            assert_eq!(earliest_two(&times, horizon), expect, "{times:?} before {horizon}");
-            assert_eq!(earliest_two_portable(&times, horizon), expect, "{times:?} before {horizon}");
+            // SAFETY: the portable form runs anywhere.
+            assert_eq!(unsafe { Portable::earliest_two(&times, horizon) }, expect, "{times:?} before {horizon}");
         }
     }
 }

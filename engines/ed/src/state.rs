@@ -4,7 +4,7 @@
 use crate::grid::Divisor;
 use crate::queue::Calendar;
 use crate::types::{Body, Events, List};
-use hardsoft_core::{PeriodicBox, Vector};
+use hardsoft_core::{PeriodicBox, SimdPath, Vector};
 
 /// How the engine finds the possible partners of a particle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -80,6 +80,8 @@ pub struct EdEngine<const D: usize> {
     pub(crate) next_resort: u64,
 
     pub(crate) strategy: Strategy,
+    /// The kernels the scans use (`scan.rs`).
+    pub(crate) simd: SimdPath,
     pub(crate) sigma_max: f64,
     /// Neighbour-list shell in diameters (see `lists::LIST_MEMBERS`).
     pub(crate) shell: f64,

@@ -1,121 +1,137 @@
-//! The pair-time kernels in AVX-512 registers, compiled when the build
-//! enables AVX-512F: the same operations in the same order as the portable
-//! forms, so the same bits.
+//! The kernels in AVX-512 registers, eight lanes: the same operations in
+//! the same order as the portable form, so the same bits.
 
+use super::Kernels;
 use crate::collision::ROUND_OFF_APPROACH;
 use crate::types::{Body, LANES, MAX_NEIGHBOURS, NO_SLOT};
 use core::arch::x86_64::*;
 use hardsoft_core::Vector;
 
-/// [`lane_times_portable`](super::portable::lane_times_portable) in
-/// AVX-512 registers: eight bodies gathered per field, then the same
-/// operations in the same order (IEEE arithmetic is exact per lane, and
-/// Rust fuses nothing), so the same times to the bit.
-#[inline(always)]
-pub(crate) fn lane_times<const D: usize, const MIN_IMAGE: bool>(
-    body: &[Body<D>],
-    lane: &[u32; LANES],
-    now: f64,
-    xi: &Vector<D>,
-    vi: &Vector<D>,
-    sigma: f64,
-    length: f64,
-) -> [f64; LANES] {
-    assert!(lane.iter().all(|&j| (j as usize) < body.len()));
-    let mut out = [0.0; LANES];
-    // SAFETY: AVX-512F is enabled at compile time (the cfg of this
-    // module), and every index was just checked against the bodies (the
-    // gathers read them).
-    unsafe {
-        const { assert!(LANES == 8 && core::mem::size_of::<Body<D>>() == 64) };
-        let half = 0.5 * length;
-        let base = body.as_ptr().cast::<f64>();
-        // Bodies are 64 bytes = 8 doubles apart.
-        let idx = _mm256_slli_epi32::<3>(_mm256_loadu_si256(lane.as_ptr().cast()));
-        let field = |offset: usize| _mm512_i32gather_pd::<8>(idx, base.add(offset / 8));
-        let x0 = core::mem::offset_of!(Body<D>, x);
-        let v0 = core::mem::offset_of!(Body<D>, v);
-        let dt = _mm512_sub_pd(_mm512_set1_pd(now), field(core::mem::offset_of!(Body<D>, t)));
-        let (zero, lengths) = (_mm512_setzero_pd(), _mm512_set1_pd(length));
-        let (mut b, mut r2, mut v2) = (zero, zero, zero);
-        for k in 0..D {
-            let v = field(v0 + 8 * k);
-            let xj = _mm512_add_pd(field(x0 + 8 * k), _mm512_mul_pd(v, dt));
-            let own = _mm512_set1_pd(xi[k]);
-            let r = _mm512_sub_pd(xj, own);
-            let below = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, _mm512_set1_pd(-half));
-            let above = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r, _mm512_set1_pd(half));
-            let r = if MIN_IMAGE {
-                // minimum_image: (r + (L if r < −L/2)) − (L if r > L/2).
-                let up = _mm512_maskz_mov_pd(below, lengths);
-                let down = _mm512_maskz_mov_pd(above, lengths);
-                _mm512_sub_pd(_mm512_add_pd(r, up), down)
-            } else {
-                // x_j − (x_i − s), s = −L above, +L below, else 0.
-                let shift = _mm512_mask_mov_pd(_mm512_maskz_mov_pd(below, lengths), above, _mm512_set1_pd(-length));
-                _mm512_sub_pd(xj, _mm512_sub_pd(own, shift))
-            };
-            let w = _mm512_sub_pd(v, _mm512_set1_pd(vi[k]));
-            // Left to right from the first term, as pair_times_or_inf sums.
-            if k == 0 {
-                (b, r2, v2) = (_mm512_mul_pd(r, w), _mm512_mul_pd(r, r), _mm512_mul_pd(w, w));
-            } else {
-                b = _mm512_add_pd(b, _mm512_mul_pd(r, w));
-                r2 = _mm512_add_pd(r2, _mm512_mul_pd(r, r));
-                v2 = _mm512_add_pd(v2, _mm512_mul_pd(w, w));
-            }
-        }
-        let c = _mm512_sub_pd(r2, _mm512_set1_pd(sigma * sigma));
-        let bb = _mm512_mul_pd(b, b);
-        let disc = _mm512_sub_pd(bb, _mm512_mul_pd(v2, c));
-        let approaching = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(b, zero)
-            & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(
-                bb,
-                _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(ROUND_OFF_APPROACH), r2), v2),
-            );
-        let touching = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(c, zero);
-        // max(disc, 0) is 0 for NaN, as f64::max.
-        let root = _mm512_sqrt_pd(_mm512_max_pd(disc, zero));
-        let t = _mm512_mask_mov_pd(_mm512_div_pd(c, _mm512_sub_pd(root, b)), touching, zero);
-        let meets = approaching & (touching | _mm512_cmp_pd_mask::<_CMP_GE_OQ>(disc, zero));
-        let t = _mm512_mask_mov_pd(_mm512_set1_pd(f64::INFINITY), meets, t);
-        _mm512_storeu_pd(out.as_mut_ptr(), _mm512_add_pd(_mm512_set1_pd(now), t));
-    }
-    out
-}
+/// AVX-512F (run only where the CPU has it, from code compiled for it).
+pub(crate) struct Avx512;
 
-/// [`earliest_two_portable`](super::portable::earliest_two_portable) as
-/// two minimum reductions over four AVX-512 registers and a compare for the lowest slot holding each minimum: no
-/// branch per slot. The same result: the minimum of the times is one value
-/// however it is reduced, and the lowest slot holding it is the one a
-/// strict `<` scan in order keeps.
-#[inline(always)]
-pub(crate) fn earliest_two(times: &[f64; MAX_NEIGHBOURS], horizon: f64) -> [(f64, usize); 2] {
-    const { assert!(MAX_NEIGHBOURS == 32) };
-    // SAFETY: AVX-512F is enabled at compile time (the cfg of this
-    // module); the four loads read the 32 slots of `times`.
-    unsafe {
-        let (h, never) = (_mm512_set1_pd(horizon), _mm512_set1_pd(f64::INFINITY));
-        // Not before the horizon (or NaN) counts as never.
-        let v: [__m512d; 4] = core::array::from_fn(|q| {
-            let t = _mm512_loadu_pd(times.as_ptr().add(8 * q));
-            _mm512_mask_mov_pd(never, _mm512_cmp_pd_mask::<_CMP_LT_OQ>(t, h), t)
-        });
-        let mut out = [(horizon, NO_SLOT); 2];
-        let mut keep = u32::MAX;
-        for slot in &mut out {
-            let w: [__m512d; 4] = core::array::from_fn(|q| _mm512_mask_mov_pd(never, (keep >> (8 * q)) as u8, v[q]));
-            let m = _mm512_reduce_min_pd(_mm512_min_pd(_mm512_min_pd(w[0], w[1]), _mm512_min_pd(w[2], w[3])));
-            // Every time kept is below the horizon: ∞ means none is left.
-            if m == f64::INFINITY {
-                break;
+impl Kernels for Avx512 {
+    /// [`Portable::lane_times`](super::Portable) in
+    /// AVX-512 registers: eight bodies gathered per field, then the same
+    /// operations in the same order (IEEE arithmetic is exact per lane, and
+    /// Rust fuses nothing), so the same times to the bit.
+    #[inline(always)]
+    unsafe fn lane_times<const D: usize, const MIN_IMAGE: bool>(
+        body: &[Body<D>],
+        lane: &[u32; LANES],
+        now: f64,
+        xi: &Vector<D>,
+        vi: &Vector<D>,
+        sigma: f64,
+        length: f64,
+    ) -> [f64; LANES] {
+        assert!(lane.iter().all(|&j| (j as usize) < body.len()));
+        let mut out = [0.0; LANES];
+        // SAFETY: the CPU has AVX-512F and the caller is compiled for it (the
+        // contract of `Kernels`), and every index was just checked against the
+        // bodies (the gathers read them).
+        unsafe {
+            const { assert!(LANES == 8 && core::mem::size_of::<Body<D>>() == 64) };
+            let half = 0.5 * length;
+            let base = body.as_ptr().cast::<f64>();
+            // Bodies are 64 bytes = 8 doubles apart.
+            let idx = _mm256_slli_epi32::<3>(_mm256_loadu_si256(lane.as_ptr().cast()));
+            // (No closures: see the AVX2 form.)
+            let field = |offset: usize| -> *const f64 { base.add(offset / 8) };
+            let x0 = core::mem::offset_of!(Body<D>, x);
+            let v0 = core::mem::offset_of!(Body<D>, v);
+            let dt = _mm512_sub_pd(
+                _mm512_set1_pd(now),
+                _mm512_i32gather_pd::<8>(idx, field(core::mem::offset_of!(Body<D>, t))),
+            );
+            let (zero, lengths) = (_mm512_setzero_pd(), _mm512_set1_pd(length));
+            let (mut b, mut r2, mut v2) = (zero, zero, zero);
+            for k in 0..D {
+                let v = _mm512_i32gather_pd::<8>(idx, field(v0 + 8 * k));
+                let xj = _mm512_add_pd(_mm512_i32gather_pd::<8>(idx, field(x0 + 8 * k)), _mm512_mul_pd(v, dt));
+                let own = _mm512_set1_pd(xi[k]);
+                let r = _mm512_sub_pd(xj, own);
+                let below = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, _mm512_set1_pd(-half));
+                let above = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r, _mm512_set1_pd(half));
+                let r = if MIN_IMAGE {
+                    // minimum_image: (r + (L if r < −L/2)) − (L if r > L/2).
+                    let up = _mm512_maskz_mov_pd(below, lengths);
+                    let down = _mm512_maskz_mov_pd(above, lengths);
+                    _mm512_sub_pd(_mm512_add_pd(r, up), down)
+                } else {
+                    // x_j − (x_i − s), s = −L above, +L below, else 0.
+                    let shift = _mm512_mask_mov_pd(_mm512_maskz_mov_pd(below, lengths), above, _mm512_set1_pd(-length));
+                    _mm512_sub_pd(xj, _mm512_sub_pd(own, shift))
+                };
+                let w = _mm512_sub_pd(v, _mm512_set1_pd(vi[k]));
+                // Left to right from the first term, as pair_times_or_inf sums.
+                if k == 0 {
+                    (b, r2, v2) = (_mm512_mul_pd(r, w), _mm512_mul_pd(r, r), _mm512_mul_pd(w, w));
+                } else {
+                    b = _mm512_add_pd(b, _mm512_mul_pd(r, w));
+                    r2 = _mm512_add_pd(r2, _mm512_mul_pd(r, r));
+                    v2 = _mm512_add_pd(v2, _mm512_mul_pd(w, w));
+                }
             }
-            let at = (0..4)
-                .fold(0u32, |a, q| a | u32::from(_mm512_cmp_pd_mask::<_CMP_EQ_OQ>(w[q], _mm512_set1_pd(m))) << (8 * q));
-            let k = at.trailing_zeros() as usize;
-            *slot = (m, k);
-            keep &= !(1 << k);
+            let c = _mm512_sub_pd(r2, _mm512_set1_pd(sigma * sigma));
+            let bb = _mm512_mul_pd(b, b);
+            let disc = _mm512_sub_pd(bb, _mm512_mul_pd(v2, c));
+            let approaching = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(b, zero)
+                & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(
+                    bb,
+                    _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(ROUND_OFF_APPROACH), r2), v2),
+                );
+            let touching = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(c, zero);
+            // max(disc, 0) is 0 for NaN, as f64::max.
+            let root = _mm512_sqrt_pd(_mm512_max_pd(disc, zero));
+            let t = _mm512_mask_mov_pd(_mm512_div_pd(c, _mm512_sub_pd(root, b)), touching, zero);
+            let meets = approaching & (touching | _mm512_cmp_pd_mask::<_CMP_GE_OQ>(disc, zero));
+            let t = _mm512_mask_mov_pd(_mm512_set1_pd(f64::INFINITY), meets, t);
+            _mm512_storeu_pd(out.as_mut_ptr(), _mm512_add_pd(_mm512_set1_pd(now), t));
         }
         out
+    }
+
+    /// [`Portable::earliest_two`](super::Portable) as
+    /// two minimum reductions over four AVX-512 registers and a compare for the lowest slot holding each minimum: no
+    /// branch per slot. The same result: the minimum of the times is one value
+    /// however it is reduced, and the lowest slot holding it is the one a
+    /// strict `<` scan in order keeps.
+    #[inline(always)]
+    unsafe fn earliest_two(times: &[f64; MAX_NEIGHBOURS], horizon: f64) -> [(f64, usize); 2] {
+        const { assert!(MAX_NEIGHBOURS == 32) };
+        // SAFETY: as in `lane_times`; the four loads read the 32 slots of
+        // `times`.
+        unsafe {
+            let (h, never) = (_mm512_set1_pd(horizon), _mm512_set1_pd(f64::INFINITY));
+            // Not before the horizon (or NaN) counts as never.
+            let mut v = [never; 4];
+            for (q, v) in v.iter_mut().enumerate() {
+                let t = _mm512_loadu_pd(times.as_ptr().add(8 * q));
+                *v = _mm512_mask_mov_pd(never, _mm512_cmp_pd_mask::<_CMP_LT_OQ>(t, h), t);
+            }
+            let mut out = [(horizon, NO_SLOT); 2];
+            let mut keep = u32::MAX;
+            for slot in &mut out {
+                let mut w = [never; 4];
+                for (q, (w, v)) in w.iter_mut().zip(&v).enumerate() {
+                    *w = _mm512_mask_mov_pd(never, (keep >> (8 * q)) as u8, *v);
+                }
+                let m = _mm512_reduce_min_pd(_mm512_min_pd(_mm512_min_pd(w[0], w[1]), _mm512_min_pd(w[2], w[3])));
+                // Every time kept is below the horizon: ∞ means none is left.
+                if m == f64::INFINITY {
+                    break;
+                }
+                let mut at = 0u32;
+                for (q, w) in w.iter().enumerate() {
+                    at |= u32::from(_mm512_cmp_pd_mask::<_CMP_EQ_OQ>(*w, _mm512_set1_pd(m))) << (8 * q);
+                }
+                let k = at.trailing_zeros() as usize;
+                // The slot's own value (the minimum compares equal to it).
+                *slot = (times[k], k);
+                keep &= !(1 << k);
+            }
+            out
+        }
     }
 }

@@ -1,26 +1,73 @@
 //! The pair-time kernels of the scans: the contact times of one particle
-//! with eight bodies at once ([`lane_times`]), and the two earliest of a
-//! scan's times ([`earliest_two`]). Each has a portable form, the reference,
-//! and an AVX-512 form that gives the same bits; the build chooses (the
-//! AVX-512 forms when it enables AVX-512F, as `target-cpu=native` does on
-//! a CPU that has it).
+//! with eight bodies at once ([`Kernels::lane_times`]), and the two
+//! earliest of a scan's times ([`Kernels::earliest_two`]). Each has a
+//! portable form, the reference, an AVX2 form (two registers of four) and
+//! an AVX-512 form (one register of eight); all give the same bits. The
+//! engine picks the widest form the CPU has at set-up
+//! ([`SimdPath::chosen`](hardsoft_core::SimdPath::chosen)), and the scans
+//! are compiled once per form (`scan.rs`), so that the kernels inline into
+//! code built for their instructions.
 
-#[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+#[cfg(target_arch = "x86_64")]
 mod avx512;
 mod portable;
 
-use crate::types::MAX_NEIGHBOURS;
+use crate::types::{Body, LANES, MAX_NEIGHBOURS};
+use hardsoft_core::Vector;
 
-#[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
-pub(crate) use avx512::{earliest_two, lane_times};
-#[cfg(not(all(target_arch = "x86_64", target_feature = "avx512f")))]
-pub(crate) use portable::{earliest_two_portable as earliest_two, lane_times_portable as lane_times};
-// The reference forms, which the tests compare the chosen ones with.
-#[cfg(test)]
-pub(crate) use portable::{earliest_two_portable, lane_times_portable};
+#[cfg(target_arch = "x86_64")]
+pub(crate) use avx2::Avx2;
+#[cfg(target_arch = "x86_64")]
+pub(crate) use avx512::Avx512;
+pub(crate) use portable::Portable;
 
-/// Candidates of a cell scan gathered for [`lane_times`] (which finds
-/// each one's image from its position).
+/// One form of the kernels.
+///
+/// # Safety
+///
+/// The methods of a form may only run on a CPU that has its instructions
+/// ([`hardsoft_core::SimdPath::supported`]), and from code compiled with
+/// them enabled (a `#[target_feature]` function they inline into).
+pub(crate) trait Kernels {
+    /// The contact times (absolute, `∞` for none) of the particle at `xi`
+    /// now with velocity `vi`, with the `LANES` bodies `lane`: each body
+    /// moved to now, `r12 = x_j − x_i` at the nearest image, and
+    /// [`pair_times_or_inf`](crate::collision::pair_times_or_inf). With
+    /// `MIN_IMAGE` (lists) the separation is folded, `minimum_image(x_j −
+    /// x_i)`; without (cells) the own position is shifted by `∓L` towards
+    /// the body's image first, `x_j − (x_i − s)`, the arithmetic of a scan
+    /// that shifts it per neighbour cell: the same image, as with at least
+    /// five cells per side a neighbour cell lies within `2L/5` and a
+    /// wrapped one beyond `3L/5`.
+    ///
+    /// # Safety
+    ///
+    /// See [`Kernels`]; every `lane` index is checked against `body`.
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn lane_times<const D: usize, const MIN_IMAGE: bool>(
+        body: &[Body<D>],
+        lane: &[u32; LANES],
+        now: f64,
+        xi: &Vector<D>,
+        vi: &Vector<D>,
+        sigma: f64,
+        length: f64,
+    ) -> [f64; LANES];
+
+    /// The earliest and the second earliest of `times` that come before
+    /// `horizon`, as `(time, slot)`, ties to the lower slot: what `rank` of
+    /// the scans gives taking the slots one by one in order.
+    ///
+    /// # Safety
+    ///
+    /// See [`Kernels`].
+    unsafe fn earliest_two(times: &[f64; MAX_NEIGHBOURS], horizon: f64) -> [(f64, usize); 2];
+}
+
+/// Candidates of a cell scan gathered for [`Kernels::lane_times`] (which
+/// finds each one's image from its position).
 pub(crate) struct Batch {
     pub(crate) lane: [u32; MAX_NEIGHBOURS],
     pub(crate) len: usize,
@@ -31,60 +78,108 @@ mod tests {
     use super::*;
     use crate::collision::{minimum_image, pair_time_or_inf};
     use crate::types::{Body, LANES, NONE};
-    use hardsoft_core::Vector;
+    use hardsoft_core::{SimdPath, Vector};
+
+    /// Runs `check::<K>` for the kernels `K` of every path this CPU has.
+    /// (Called from plain code the intrinsics run out of line: slower, the
+    /// same bits.)
+    macro_rules! on_every_path {
+        ($check:ident) => {
+            for path in SimdPath::available() {
+                match path {
+                    #[cfg(target_arch = "x86_64")]
+                    SimdPath::Avx2 => $check::<Avx2>(path),
+                    #[cfg(target_arch = "x86_64")]
+                    SimdPath::Avx512 => $check::<Avx512>(path),
+                    _ => $check::<Portable>(path),
+                }
+            }
+        };
+    }
 
     #[test]
-    fn lane_times_are_the_pair_times_to_the_bit() {
-        let mut u = crate::collision::uniform(13);
-        let length = 4.0;
-        let body: Vec<Body<3>> = (0..64)
-            .map(|k| Body {
-                // Anywhere in the box, up to a box length off at their own
-                // clock (so that the minimum image matters).
-                x: Vector::<3>::from_fn(|_, _| 2.0 * length * u().abs()),
-                v: Vector::<3>::from_fn(|_, _| u()),
-                t: 0.3 * u(),
-                next: NONE,
-                cell: k,
-            })
-            .collect();
-        let (now, sigma) = (0.25, 1.0);
-        for round in 0..2000 {
-            let i = round % 64;
-            let b = &body[i];
-            let (xi, vi) = (b.x + b.v * (now - b.t), b.v);
-            let lane: [u32; LANES] = core::array::from_fn(|_| (32.0 * (u() + 1.0)) as u32);
-            let times = lane_times::<3, true>(&body, &lane, now, &xi, &vi, sigma, length);
-            for l in 0..LANES {
-                let bj = &body[lane[l] as usize];
-                let r12 = (bj.x + bj.v * (now - bj.t) - xi).map(|r| minimum_image(r, 0.5 * length, length));
-                let t = now + pair_time_or_inf(&r12, &(bj.v - vi), sigma);
-                assert_eq!(times[l].to_bits(), t.to_bits(), "lane {l} of {lane:?} from {i}");
+    fn lane_times_are_the_pair_times_to_the_bit_on_every_path() {
+        on_every_path!(lane_times_case);
+    }
+
+    fn lane_times_case<K: Kernels>(path: SimdPath) {
+        {
+            let mut u = crate::collision::uniform(13);
+            let length = 4.0;
+            let body: Vec<Body<3>> = (0..64)
+                .map(|k| Body {
+                    // Anywhere in the box, up to a box length off at their
+                    // own clock (so that the minimum image matters).
+                    x: Vector::<3>::from_fn(|_, _| 2.0 * length * u().abs()),
+                    v: Vector::<3>::from_fn(|_, _| u()),
+                    t: 0.3 * u(),
+                    next: NONE,
+                    cell: k,
+                })
+                .collect();
+            let (now, sigma) = (0.25, 1.0);
+            for round in 0..2000 {
+                let i = round % 64;
+                let b = &body[i];
+                let (xi, vi) = (b.x + b.v * (now - b.t), b.v);
+                let lane: [u32; LANES] = core::array::from_fn(|_| (32.0 * (u() + 1.0)) as u32);
+                // SAFETY: `K` is a path this CPU has.
+                let times = unsafe { K::lane_times::<3, true>(&body, &lane, now, &xi, &vi, sigma, length) };
+                for l in 0..LANES {
+                    let bj = &body[lane[l] as usize];
+                    let r12 = (bj.x + bj.v * (now - bj.t) - xi).map(|r| minimum_image(r, 0.5 * length, length));
+                    let t = now + pair_time_or_inf(&r12, &(bj.v - vi), sigma);
+                    assert_eq!(times[l].to_bits(), t.to_bits(), "{path}: lane {l} of {lane:?} from {i}");
+                }
+                // Cells: the own position shifted towards the body's image,
+                // as a scan shifting it per neighbour cell computes.
+                // SAFETY: as above.
+                let times = unsafe { K::lane_times::<3, false>(&body, &lane, now, &xi, &vi, sigma, length) };
+                for l in 0..LANES {
+                    let bj = &body[lane[l] as usize];
+                    let xj = bj.x + bj.v * (now - bj.t);
+                    let own = Vector::<3>::from_fn(|k, _| {
+                        let r = xj[k] - xi[k];
+                        let shift = if r > 0.5 * length {
+                            -length
+                        } else if r < -0.5 * length {
+                            length
+                        } else {
+                            0.0
+                        };
+                        xi[k] - shift
+                    });
+                    let t = now + pair_time_or_inf(&(xj - own), &(bj.v - vi), sigma);
+                    assert_eq!(times[l].to_bits(), t.to_bits(), "{path}: lane {l} of {lane:?} from {i}, shifted");
+                }
             }
-            let portable = lane_times_portable::<3, true>(&body, &lane, now, &xi, &vi, sigma, length);
-            assert_eq!(times.map(f64::to_bits), portable.map(f64::to_bits));
-            // Cells: the own position shifted towards the body's image, as
-            // a scan shifting it per neighbour cell computes.
-            let times = lane_times::<3, false>(&body, &lane, now, &xi, &vi, sigma, length);
-            for l in 0..LANES {
-                let bj = &body[lane[l] as usize];
-                let xj = bj.x + bj.v * (now - bj.t);
-                let own = Vector::<3>::from_fn(|k, _| {
-                    let r = xj[k] - xi[k];
-                    let shift = if r > 0.5 * length {
-                        -length
-                    } else if r < -0.5 * length {
-                        length
-                    } else {
-                        0.0
-                    };
-                    xi[k] - shift
+        }
+    }
+
+    #[test]
+    fn earliest_two_is_ranking_in_order_on_every_path() {
+        on_every_path!(earliest_two_case);
+    }
+
+    fn earliest_two_case<K: Kernels>(path: SimdPath) {
+        {
+            let mut u = crate::collision::uniform(17);
+            for round in 0..20_000 {
+                // Few distinct values, so that ties are common; some never,
+                // some NaN, some beyond the horizon.
+                let times: [f64; MAX_NEIGHBOURS] = core::array::from_fn(|_| match (8.0 * (u() + 1.0)) as u32 {
+                    0 => f64::INFINITY,
+                    1 if round % 7 == 0 => f64::NAN,
+                    k => f64::from(k % 5) * 0.5 + 1.0,
                 });
-                let t = now + pair_time_or_inf(&(xj - own), &(bj.v - vi), sigma);
-                assert_eq!(times[l].to_bits(), t.to_bits(), "lane {l} of {lane:?} from {i}, shifted");
+                let horizon = 1.0 + 2.5 * (u() + 1.0) / 2.0;
+                // The reference (itself held to ranking one by one in
+                // `scan.rs`).
+                // SAFETY: the portable form runs anywhere.
+                let expect = unsafe { Portable::earliest_two(&times, horizon) };
+                // SAFETY: `K` is a path this CPU has.
+                assert_eq!(unsafe { K::earliest_two(&times, horizon) }, expect, "{path}: {times:?} before {horizon}");
             }
-            let portable = lane_times_portable::<3, false>(&body, &lane, now, &xi, &vi, sigma, length);
-            assert_eq!(times.map(f64::to_bits), portable.map(f64::to_bits));
         }
     }
 }

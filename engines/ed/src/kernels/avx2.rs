@@ -1,0 +1,179 @@
+//! The kernels in AVX2 registers, two registers of four lanes for the
+//! eight bodies: the same operations in the same order as the portable
+//! form, so the same bits (no fused multiply-add: Rust fuses nothing).
+
+use super::Kernels;
+use crate::collision::ROUND_OFF_APPROACH;
+use crate::types::{Body, LANES, MAX_NEIGHBOURS, NO_SLOT};
+use core::arch::x86_64::*;
+use hardsoft_core::Vector;
+
+/// AVX2 (run only where the CPU has it, from code compiled for it).
+pub(crate) struct Avx2;
+
+/// Four lanes of [`Portable::lane_times`](super::Portable): the bodies
+/// `idx` (already scaled to doubles) gathered per field.
+///
+/// # Safety
+///
+/// AVX2 as for [`Kernels`]; every index points at a body of `base`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn four<const D: usize, const MIN_IMAGE: bool>(
+    base: *const f64,
+    idx: __m128i,
+    now: __m256d,
+    xi: &Vector<D>,
+    vi: &Vector<D>,
+    sigma: f64,
+    length: f64,
+) -> __m256d {
+    // SAFETY: the caller's contract.
+    unsafe {
+        let half = 0.5 * length;
+        // (No closures here or below: a closure is a function of its own,
+        // built without AVX2, and would call the intrinsics out of line.)
+        let field = FieldGather { base, idx };
+        let x0 = core::mem::offset_of!(Body<D>, x);
+        let v0 = core::mem::offset_of!(Body<D>, v);
+        let dt = _mm256_sub_pd(now, field.at(core::mem::offset_of!(Body<D>, t)));
+        let (zero, lengths) = (_mm256_setzero_pd(), _mm256_set1_pd(length));
+        let (mut b, mut r2, mut v2) = (zero, zero, zero);
+        for k in 0..D {
+            let v = field.at(v0 + 8 * k);
+            let xj = _mm256_add_pd(field.at(x0 + 8 * k), _mm256_mul_pd(v, dt));
+            let own = _mm256_set1_pd(xi[k]);
+            let r = _mm256_sub_pd(xj, own);
+            let below = _mm256_cmp_pd::<_CMP_LT_OQ>(r, _mm256_set1_pd(-half));
+            let above = _mm256_cmp_pd::<_CMP_GT_OQ>(r, _mm256_set1_pd(half));
+            let r = if MIN_IMAGE {
+                // minimum_image: (r + (L if r < −L/2)) − (L if r > L/2).
+                let up = _mm256_and_pd(below, lengths);
+                let down = _mm256_and_pd(above, lengths);
+                _mm256_sub_pd(_mm256_add_pd(r, up), down)
+            } else {
+                // x_j − (x_i − s), s = −L above, +L below, else 0.
+                let shift = _mm256_blendv_pd(_mm256_and_pd(below, lengths), _mm256_set1_pd(-length), above);
+                _mm256_sub_pd(xj, _mm256_sub_pd(own, shift))
+            };
+            let w = _mm256_sub_pd(v, _mm256_set1_pd(vi[k]));
+            // Left to right from the first term, as pair_times_or_inf sums.
+            if k == 0 {
+                (b, r2, v2) = (_mm256_mul_pd(r, w), _mm256_mul_pd(r, r), _mm256_mul_pd(w, w));
+            } else {
+                b = _mm256_add_pd(b, _mm256_mul_pd(r, w));
+                r2 = _mm256_add_pd(r2, _mm256_mul_pd(r, r));
+                v2 = _mm256_add_pd(v2, _mm256_mul_pd(w, w));
+            }
+        }
+        let c = _mm256_sub_pd(r2, _mm256_set1_pd(sigma * sigma));
+        let bb = _mm256_mul_pd(b, b);
+        let disc = _mm256_sub_pd(bb, _mm256_mul_pd(v2, c));
+        let approaching = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_LT_OQ>(b, zero),
+            _mm256_cmp_pd::<_CMP_GE_OQ>(bb, _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(ROUND_OFF_APPROACH), r2), v2)),
+        );
+        let touching = _mm256_cmp_pd::<_CMP_LE_OQ>(c, zero);
+        // max(disc, 0) is 0 for NaN (the second operand), as f64::max.
+        let root = _mm256_sqrt_pd(_mm256_max_pd(disc, zero));
+        let t = _mm256_blendv_pd(_mm256_div_pd(c, _mm256_sub_pd(root, b)), zero, touching);
+        let meets = _mm256_and_pd(approaching, _mm256_or_pd(touching, _mm256_cmp_pd::<_CMP_GE_OQ>(disc, zero)));
+        let t = _mm256_blendv_pd(_mm256_set1_pd(f64::INFINITY), t, meets);
+        _mm256_add_pd(now, t)
+    }
+}
+
+/// Four bodies' values of one field.
+struct FieldGather {
+    base: *const f64,
+    idx: __m128i,
+}
+
+impl FieldGather {
+    /// The doubles at byte `offset` of each body.
+    ///
+    /// # Safety
+    ///
+    /// As [`four`].
+    #[inline(always)]
+    unsafe fn at(&self, offset: usize) -> __m256d {
+        // SAFETY: the caller's contract.
+        unsafe { _mm256_i32gather_pd::<8>(self.base.add(offset / 8), self.idx) }
+    }
+}
+
+impl Kernels for Avx2 {
+    #[inline(always)]
+    unsafe fn lane_times<const D: usize, const MIN_IMAGE: bool>(
+        body: &[Body<D>],
+        lane: &[u32; LANES],
+        now: f64,
+        xi: &Vector<D>,
+        vi: &Vector<D>,
+        sigma: f64,
+        length: f64,
+    ) -> [f64; LANES] {
+        assert!(lane.iter().all(|&j| (j as usize) < body.len()));
+        let mut out = [0.0; LANES];
+        // SAFETY: the CPU has AVX2 and the caller is compiled for it (the
+        // contract of `Kernels`), and every index was just checked against
+        // the bodies (the gathers read them).
+        unsafe {
+            const { assert!(LANES == 8 && core::mem::size_of::<Body<D>>() == 64) };
+            let base = body.as_ptr().cast::<f64>();
+            // Bodies are 64 bytes = 8 doubles apart.
+            let idx = _mm256_slli_epi32::<3>(_mm256_loadu_si256(lane.as_ptr().cast()));
+            let now4 = _mm256_set1_pd(now);
+            let lo = four::<D, MIN_IMAGE>(base, _mm256_castsi256_si128(idx), now4, xi, vi, sigma, length);
+            let hi = four::<D, MIN_IMAGE>(base, _mm256_extracti128_si256::<1>(idx), now4, xi, vi, sigma, length);
+            _mm256_storeu_pd(out.as_mut_ptr(), lo);
+            _mm256_storeu_pd(out.as_mut_ptr().add(4), hi);
+        }
+        out
+    }
+
+    /// [`Portable::earliest_two`](super::Portable) as two minimum
+    /// reductions over eight registers and a compare for the lowest slot
+    /// holding each minimum: no branch per slot (see the AVX-512 form).
+    #[inline(always)]
+    unsafe fn earliest_two(times: &[f64; MAX_NEIGHBOURS], horizon: f64) -> [(f64, usize); 2] {
+        const { assert!(MAX_NEIGHBOURS == 32) };
+        // SAFETY: as in `lane_times`; the eight loads read the 32 slots of
+        // `times`.
+        unsafe {
+            let (h, never) = (_mm256_set1_pd(horizon), _mm256_set1_pd(f64::INFINITY));
+            // Not before the horizon (or NaN) counts as never.
+            let mut w = [never; 8];
+            for (q, w) in w.iter_mut().enumerate() {
+                let t = _mm256_loadu_pd(times.as_ptr().add(4 * q));
+                *w = _mm256_blendv_pd(never, t, _mm256_cmp_pd::<_CMP_LT_OQ>(t, h));
+            }
+            let lanes = _mm256_set_epi64x(3, 2, 1, 0);
+            let mut out = [(horizon, NO_SLOT); 2];
+            for slot in &mut out {
+                let m4 = _mm256_min_pd(
+                    _mm256_min_pd(_mm256_min_pd(w[0], w[1]), _mm256_min_pd(w[2], w[3])),
+                    _mm256_min_pd(_mm256_min_pd(w[4], w[5]), _mm256_min_pd(w[6], w[7])),
+                );
+                let m2 = _mm_min_pd(_mm256_castpd256_pd128(m4), _mm256_extractf128_pd::<1>(m4));
+                let m = _mm_cvtsd_f64(_mm_min_sd(m2, _mm_unpackhi_pd(m2, m2)));
+                // Every time kept is below the horizon: ∞ means none is left.
+                if m == f64::INFINITY {
+                    break;
+                }
+                let mv = _mm256_set1_pd(m);
+                let mut at = 0u32;
+                for (q, w) in w.iter().enumerate() {
+                    at |= (_mm256_movemask_pd(_mm256_cmp_pd::<_CMP_EQ_OQ>(*w, mv)) as u32) << (4 * q);
+                }
+                let k = at.trailing_zeros() as usize;
+                // The slot's own value (the minimum compares equal to it).
+                *slot = (times[k], k);
+                // Slot k is taken: never for the second round.
+                let this = _mm256_castsi256_pd(_mm256_cmpeq_epi64(lanes, _mm256_set1_epi64x((k % 4) as i64)));
+                w[k / 4] = _mm256_blendv_pd(w[k / 4], never, this);
+            }
+            out
+        }
+    }
+}
