@@ -17,7 +17,9 @@ use std::process::ExitCode;
     long_about = "Freely cooling granular gases simulated two ways — event-driven hard spheres with the TC model and \
                   time-stepped soft spheres with a linear spring-dashpot — from one shared initial state, checked \
                   against each other and against kinetic theory.\n\nSCENE is a path to a TOML scene file or the name \
-                  of a built-in scene (`hardsoft scenes` lists them)."
+                  of a built-in scene (`hardsoft scenes` lists them).",
+    after_long_help = "Environment:\n  HARDSOFT_SIMD=portable|avx2|avx512  force the engines' SIMD path (default: the widest \
+                       this CPU has; every path gives the same numbers to the last bit)"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -292,7 +294,10 @@ fn main() -> ExitCode {
 
 /// `Ok(false)`: ran, but a gate failed.
 fn real_main() -> anyhow::Result<bool> {
-    match Cli::parse().command {
+    let cli = Cli::parse();
+    // A path the CPU lacks is refused before anything is written.
+    hardsoft_core::SimdPath::chosen()?;
+    match cli.command {
         Command::Run { scene, resume, out, state, force, quiet, rerun_references } => {
             run_command(scene, resume, out, state, force, quiet, rerun_references)
         }

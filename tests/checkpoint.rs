@@ -102,11 +102,14 @@ fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     out
 }
 
-/// Timing fields (and the record of the resumption) removed.
+/// Timing fields, the machine's CPU and SIMD path (a resuming machine may
+/// differ) and the record of the resumption removed.
 fn untimed(v: &mut Value) {
     match v {
         Value::Object(m) => {
-            m.retain(|k, _| !(k.contains("wall") || k.ends_with("_per_s") || k == "resumed_with"));
+            m.retain(|k, _| {
+                !(k.contains("wall") || k.ends_with("_per_s") || ["resumed_with", "cpu", "simd"].contains(&k.as_str()))
+            });
             m.values_mut().for_each(untimed);
         }
         Value::Array(a) => a.iter_mut().for_each(untimed),

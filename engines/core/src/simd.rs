@@ -91,6 +91,39 @@ impl SimdPath {
     }
 }
 
+impl SimdPath {
+    /// Runs `f` inside a function compiled for this path's instructions,
+    /// so that `f` and what it inlines (loops the compiler vectorizes,
+    /// `#[inline(always)]` kernels) are built for them. The same bits on
+    /// every path: Rust neither fuses nor reorders floating-point
+    /// operations. The path must be one this CPU has
+    /// ([`SimdPath::supported`]); a path it lacks runs `f` as portable
+    /// code instead of faulting.
+    #[inline(always)]
+    pub fn run<R>(self, f: impl FnOnce() -> R) -> R {
+        match self {
+            // SAFETY: checked just before, on a cached CPUID.
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx512 if self.supported() => unsafe { run_avx512(f) },
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx2 if self.supported() => unsafe { run_avx2(f) },
+            _ => f(),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_avx2<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+unsafe fn run_avx512<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
 impl fmt::Display for SimdPath {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())

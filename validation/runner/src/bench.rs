@@ -246,6 +246,8 @@ fn timed(f: impl FnOnce() -> anyhow::Result<f64>) -> anyhow::Result<Timed> {
 pub struct BenchResult {
     pub build: String,
     pub contact_time: f64,
+    /// The CPU, with vendor, family, model and stepping.
+    pub cpu: String,
     pub cpu_s: f64,
     pub dim: usize,
     pub engine: String,
@@ -258,6 +260,8 @@ pub struct BenchResult {
     pub restitution: f64,
     pub rss_bytes: Option<u64>,
     pub seed: u64,
+    /// The SIMD path the engine ran (`portable`, `avx2`, `avx512`).
+    pub simd: String,
     pub tau_c0: f64,
     pub thermalize_binary_collisions: Option<u64>,
     pub threads: usize,
@@ -353,6 +357,8 @@ fn bench_dim<const D: usize>(o: &BenchOptions, mut scene: Scene) -> anyhow::Resu
     let prepare_s = started.elapsed().as_secs_f64();
     let mut out = BenchResult {
         build: if cfg!(debug_assertions) { "debug" } else { "release" }.to_string(),
+        cpu: hardsoft_core::cpu_description(),
+        simd: hardsoft_core::SimdPath::chosen()?.name().to_string(),
         dim: D,
         engine: match o.engine {
             BenchEngine::Ed => "ed",
@@ -596,14 +602,15 @@ fn reference_run<const D: usize>(
 /// The human-readable line of a bench result.
 pub fn describe(v: &BenchResult) -> String {
     let head = format!(
-        "{} {}D N = {} nu = {} r = {} tau_c0 = {} threads = {}",
+        "{} {}D N = {} nu = {} r = {} tau_c0 = {} threads = {} simd = {}",
         v.engine,
         v.dim,
         v.n,
         json!(v.nu),
         json!(v.restitution),
         json!(v.tau_c0),
-        v.threads
+        v.threads,
+        v.simd
     );
     let mut s = match (&v.ed, &v.md) {
         (Some(ed), _) => format!(

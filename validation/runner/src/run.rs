@@ -226,15 +226,22 @@ fn run_dim<const D: usize>(
     let summary = if sweep {
         Summary::Sweep(SweepSummary {
             cases: cases_summary,
+            cpu: Some(hardsoft_core::cpu_description()),
             format_version: FORMAT_VERSION,
             scene: name.to_string(),
+            simd: Some(simd_name()),
             status: Status::from_failed(failure.is_some()),
             swept: swept_keys,
             wall_s: started.elapsed().as_secs_f64(),
         })
     } else {
         let case = cases_summary.pop().expect("one case");
-        Summary::Case(CaseSummary { wall_s: Some(started.elapsed().as_secs_f64()), ..case })
+        Summary::Case(CaseSummary {
+            cpu: Some(hardsoft_core::cpu_description()),
+            simd: Some(simd_name()),
+            wall_s: Some(started.elapsed().as_secs_f64()),
+            ..case
+        })
     };
     write_record(&out.join("summary.json"), &summary)?;
     if let Some(f) = failure {
@@ -364,6 +371,7 @@ fn summarize_case<const D: usize>(
     }
     Ok(CaseSummary {
         case: case.label.clone(),
+        cpu: None,
         dim: D,
         engines,
         enskog_time0: scene.enskog_time0(),
@@ -373,10 +381,17 @@ fn summarize_case<const D: usize>(
         replicas: m,
         restitution: scene.restitution,
         scene: name.to_string(),
+        simd: None,
         status: Status::from_failed(outcomes.iter().flatten().any(|o| o.error.is_some())),
         volume_fraction: scene.volume_fraction,
         wall_s: None,
     })
+}
+
+/// The SIMD path the engines of this process run (they choose it by the
+/// same rule; a bad `HARDSOFT_SIMD` has stopped them before any output).
+fn simd_name() -> String {
+    hardsoft_core::SimdPath::chosen().map_or_else(|e| format!("unknown ({e})"), |p| p.name().to_string())
 }
 
 /// `provenance.json`: build, command, machine, initial states, references.
@@ -403,6 +418,7 @@ fn provenance<const D: usize>(
     };
     Provenance {
         command_line: ck.identity.command_line.clone(),
+        cpu: Some(hardsoft_core::cpu_description()),
         format_version: FORMAT_VERSION,
         git_commit: GIT_COMMIT.to_string(),
         initial_state,
@@ -413,6 +429,7 @@ fn provenance<const D: usize>(
         resumed_with: opts.resume.then(|| std::env::args().collect()),
         scene: name.to_string(),
         seed: scene.seed,
+        simd: Some(simd_name()),
         threads: rayon::current_num_threads(),
         version: env!("CARGO_PKG_VERSION").to_string(),
         wall_s: ProvenanceWall {

@@ -14,6 +14,10 @@ pub const GIT_COMMIT: &str = env!("HARDSOFT_GIT_COMMIT");
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Provenance {
     pub command_line: Vec<String>,
+    /// The CPU with vendor, family, model and stepping (`machine.cpu` is
+    /// its model name alone); a resumed or merged run's may differ.
+    #[serde(default)]
+    pub cpu: Option<String>,
     #[serde(default)]
     pub format_version: u32,
     pub git_commit: String,
@@ -27,6 +31,9 @@ pub struct Provenance {
     pub resumed_with: Option<Vec<String>>,
     pub scene: String,
     pub seed: u64,
+    /// The SIMD path the engines ran (`portable`, `avx2`, `avx512`).
+    #[serde(default)]
+    pub simd: Option<String>,
     pub threads: usize,
     pub version: String,
     pub wall_s: ProvenanceWall,

@@ -143,6 +143,10 @@ impl EngineSummary {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CaseSummary {
     pub case: String,
+    /// The CPU (as in `provenance.json`; only on the summary of a whole
+    /// run, like `wall_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu: Option<String>,
     pub dim: usize,
     pub engines: BTreeMap<String, EngineSummary>,
     pub enskog_time0: f64,
@@ -153,6 +157,9 @@ pub struct CaseSummary {
     pub replicas: usize,
     pub restitution: f64,
     pub scene: String,
+    /// The SIMD path the engines ran (only on the summary of a whole run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub simd: Option<String>,
     pub status: Status,
     pub volume_fraction: f64,
     /// The run's wall time (only on the summary of a whole run).
@@ -164,9 +171,13 @@ pub struct CaseSummary {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SweepSummary {
     pub cases: Vec<CaseSummary>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu: Option<String>,
     #[serde(default)]
     pub format_version: u32,
     pub scene: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub simd: Option<String>,
     pub status: Status,
     pub swept: Vec<String>,
     pub wall_s: f64,

@@ -112,6 +112,8 @@ impl<const D: usize> Checkpoint for MdEngine<D> {
             adaptive_skin,
             density,
             meta,
+            // Chosen anew: the resuming machine may differ (same bits).
+            simd: hardsoft_core::SimdPath::chosen().map_err(|e| bad(e.to_string()))?,
             x_next: x.clone(),
             x,
             v,

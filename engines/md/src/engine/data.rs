@@ -6,7 +6,7 @@ use super::config::MdConfig;
 use super::kernels::{dot, Contact, PairForce, Tally};
 use crate::law::ContactLaw;
 use crate::neighbour::{Builder, Pair};
-use hardsoft_core::{EngineError, PeriodicBox, Vector};
+use hardsoft_core::{EngineError, PeriodicBox, SimdPath, Vector};
 
 /// Soft frictionless spheres (3D) or disks (2D) with the linear
 /// spring-dashpot of [`ContactLaw`], integrated by velocity Verlet.
@@ -26,6 +26,9 @@ pub struct MdEngine<const D: usize> {
     pub(super) adaptive_skin: bool,
     pub(super) density: f64,
     pub(super) meta: Vec<String>,
+    /// The instructions the step's loops are compiled for (see
+    /// [`SimdPath::run`]).
+    pub(super) simd: SimdPath,
 
     // Struct of arrays; `*_next` hold the step in progress.
     pub(super) x: Vec<Vector<D>>,
@@ -66,6 +69,12 @@ pub struct MdEngine<const D: usize> {
 }
 
 impl<const D: usize> MdEngine<D> {
+    /// The SIMD path of the step's loops: the widest the CPU has, or the
+    /// one `HARDSOFT_SIMD` forces (see [`SimdPath::chosen`]).
+    pub fn simd(&self) -> SimdPath {
+        self.simd
+    }
+
     /// `time0 + steps·dt`, not accumulated.
     pub(super) fn time_at(&self, steps: u64) -> f64 {
         self.time0 + steps as f64 * self.dt

@@ -11,7 +11,9 @@ impl<const D: usize> MdEngine<D> {
     /// `v_next` (or from `x`, `v` at the start).
     pub(super) fn evaluate_forces(&mut self, stepping: bool) -> (Tally, f64) {
         let (x, v) = (if stepping { &self.x_next } else { &self.x }, &self.v);
+        let simd = self.simd;
         let tally = search_blocks(
+            simd,
             &self.pair,
             &self.builder.shifts,
             &self.pairs,
@@ -23,12 +25,16 @@ impl<const D: usize> MdEngine<D> {
         );
         // Newton's third law and Σ δ², in contact order: the same sums for
         // any split of the contact search.
-        let mut overlap_sq = 0.0;
-        for c in &self.contacts_next {
-            self.f_next[c.i as usize] += c.force;
-            self.f_next[c.j as usize] -= c.force;
-            overlap_sq += c.overlap * c.overlap;
-        }
+        let (contacts, f) = (&self.contacts_next, &mut self.f_next);
+        let overlap_sq = simd.run(|| {
+            let mut overlap_sq = 0.0;
+            for c in contacts {
+                f[c.i as usize] += c.force;
+                f[c.j as usize] -= c.force;
+                overlap_sq += c.overlap * c.overlap;
+            }
+            overlap_sq
+        });
         (tally, overlap_sq)
     }
 

@@ -6,7 +6,7 @@
 
 use crate::law::ContactLaw;
 use crate::neighbour::Pair;
-use hardsoft_core::Vector;
+use hardsoft_core::{SimdPath, Vector};
 
 /// One open contact of the step: pair `(i, j)` (`i < j`), the force on `i`
 /// (`−force` acts on `j`), the overlap `δ`, and whether it opened this step.
@@ -122,6 +122,23 @@ pub(super) fn finite<const D: usize>(a: &Vector<D>) -> bool {
 /// outputs be concatenated in block order.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn find_contacts<const D: usize>(
+    simd: SimdPath,
+    pf: &PairForce,
+    shifts: &[Vector<D>],
+    pairs: &[Pair],
+    first: usize,
+    x: &[Vector<D>],
+    v: &[Vector<D>],
+    prev: &[Contact<D>],
+    out: &mut Vec<Contact<D>>,
+) -> Tally {
+    simd.run(|| find_contacts_in(pf, shifts, pairs, first, x, v, prev, out))
+}
+
+/// [`find_contacts`], inlined into the code of a path.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn find_contacts_in<const D: usize>(
     pf: &PairForce,
     shifts: &[Vector<D>],
     pairs: &[Pair],
@@ -164,6 +181,7 @@ pub(super) fn find_contacts<const D: usize>(
 /// [`super::threads::PAIR_BLOCK`]), into `out`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn search_contacts<const D: usize>(
+    simd: SimdPath,
     pf: &PairForce,
     shifts: &[Vector<D>],
     pairs: &[Pair],
@@ -176,7 +194,7 @@ pub(super) fn search_contacts<const D: usize>(
     out.clear();
     let mut tally = Tally::EMPTY;
     for (b, chunk) in pairs.chunks(block).enumerate() {
-        tally.absorb(&find_contacts(pf, shifts, chunk, b * block, x, v, prev, out));
+        tally.absorb(&find_contacts(simd, pf, shifts, chunk, b * block, x, v, prev, out));
     }
     tally
 }
@@ -200,8 +218,21 @@ impl Flags {
 /// too (dt > 0), and that makes the squared displacement non-finite: one
 /// test per particle. Flags instead of a running maximum or sum keep the
 /// loop free of a floating-point dependency chain.
-#[inline(always)]
 pub(super) fn drift<const D: usize>(
+    simd: SimdPath,
+    x: &[Vector<D>],
+    v: &[Vector<D>],
+    xb: &[Vector<D>],
+    xn: &mut [Vector<D>],
+    dt: f64,
+    far_sq: f64,
+) -> Flags {
+    simd.run(|| drift_in(x, v, xb, xn, dt, far_sq))
+}
+
+/// [`drift`], inlined into the code of a path.
+#[inline(always)]
+fn drift_in<const D: usize>(
     x: &[Vector<D>],
     v: &[Vector<D>],
     xb: &[Vector<D>],
@@ -226,6 +257,20 @@ pub(super) fn drift<const D: usize>(
 /// whether a new velocity is not finite. `touching` is zero on entry and
 /// on return.
 pub(super) fn kick<const D: usize>(
+    simd: SimdPath,
+    contacts: &[Contact<D>],
+    touching: &mut [u32],
+    v: &mut [Vector<D>],
+    f: &[Vector<D>],
+    dtfm: f64,
+    undo: &mut Vec<(u32, Vector<D>)>,
+) -> bool {
+    simd.run(|| kick_in(contacts, touching, v, f, dtfm, undo))
+}
+
+/// [`kick`], inlined into the code of a path.
+#[inline(always)]
+fn kick_in<const D: usize>(
     contacts: &[Contact<D>],
     touching: &mut [u32],
     v: &mut [Vector<D>],

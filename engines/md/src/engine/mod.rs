@@ -169,6 +169,7 @@ impl<const D: usize> MdEngine<D> {
             adaptive_skin: fixed_skin.is_none(),
             density,
             meta: state.meta.clone(),
+            simd: hardsoft_core::SimdPath::chosen().map_err(|e| EngineError::Config(e.to_string()))?,
             x_build: x.clone(),
             x_next: x.clone(),
             x,
@@ -380,13 +381,23 @@ mod tests {
         assert!(md.open_contacts() > 20);
         let search = |block: usize| {
             let mut out = Vec::new();
-            let t =
-                search_contacts(&md.pair, &md.builder.shifts, &md.pairs, &md.x, &md.v, &md.contacts, &mut out, block);
+            let t = search_contacts(
+                md.simd,
+                &md.pair,
+                &md.builder.shifts,
+                &md.pairs,
+                &md.x,
+                &md.v,
+                &md.contacts,
+                &mut out,
+                block,
+            );
             let mut parts: Vec<Contact<3>> = Vec::new();
             let mut combined = Tally::EMPTY;
             for (b, chunk) in md.pairs.chunks(block).enumerate() {
                 let mut own = Vec::new();
                 combined.absorb(&find_contacts(
+                    md.simd,
                     &md.pair,
                     &md.builder.shifts,
                     chunk,

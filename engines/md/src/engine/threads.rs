@@ -10,7 +10,7 @@
 
 use super::kernels::{dot, drift, find_contacts, search_contacts, Contact, Flags, PairForce, Tally};
 use crate::neighbour::Pair;
-use hardsoft_core::{PeriodicBox, Vector};
+use hardsoft_core::{PeriodicBox, SimdPath, Vector};
 use rayon::prelude::*;
 
 /// Pairs per block of the contact search. A parallel search runs blocks
@@ -32,6 +32,7 @@ fn parallel(blocks: usize) -> bool {
 /// The drift of step 1 into `xn`, in blocks of particles (on the current
 /// rayon pool when there are several); see [`drift`].
 pub(super) fn drift_blocks<const D: usize>(
+    simd: SimdPath,
     x: &[Vector<D>],
     v: &[Vector<D>],
     xb: &[Vector<D>],
@@ -46,11 +47,11 @@ pub(super) fn drift_blocks<const D: usize>(
             .enumerate()
             .map(|(k, xn)| {
                 let r = k * b..k * b + xn.len();
-                drift(&x[r.clone()], &v[r.clone()], &xb[r], xn, dt, far_sq)
+                drift(simd, &x[r.clone()], &v[r.clone()], &xb[r], xn, dt, far_sq)
             })
             .reduce(Flags::default, Flags::or)
     } else {
-        drift(x, v, xb, xn, dt, far_sq)
+        drift(simd, x, v, xb, xn, dt, far_sq)
     }
 }
 
@@ -90,6 +91,7 @@ pub(super) fn wrap_blocks<const D: usize>(
 /// same contact list as the serial search.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn search_blocks<const D: usize>(
+    simd: SimdPath,
     pf: &PairForce,
     shifts: &[Vector<D>],
     pairs: &[Pair],
@@ -105,7 +107,7 @@ pub(super) fn search_blocks<const D: usize>(
         block_contacts.par_iter_mut().zip(pairs.par_chunks(PAIR_BLOCK)).enumerate().for_each(
             |(k, ((out, tally), chunk))| {
                 out.clear();
-                *tally = find_contacts(pf, shifts, chunk, k * PAIR_BLOCK, x, v, prev, out);
+                *tally = find_contacts(simd, pf, shifts, chunk, k * PAIR_BLOCK, x, v, prev, out);
             },
         );
         out.clear();
@@ -116,6 +118,6 @@ pub(super) fn search_blocks<const D: usize>(
         }
         tally
     } else {
-        search_contacts(pf, shifts, pairs, x, v, prev, out, PAIR_BLOCK)
+        search_contacts(simd, pf, shifts, pairs, x, v, prev, out, PAIR_BLOCK)
     }
 }
