@@ -11,37 +11,50 @@ use hardsoft_core::Vector;
 /// AVX2 (run only where the CPU has it, from code compiled for it).
 pub(crate) struct Avx2;
 
-/// Four lanes of [`Portable::lane_times`](super::Portable): the bodies
-/// `idx` (already scaled to doubles) gathered per field.
+/// Four lanes of [`Portable::lane_times`](super::Portable) for the bodies
+/// at `rows`. The bodies' leading doubles are read as rows, two at a time
+/// (two 16-byte loads per pair of bodies into one register), and turned
+/// into columns by unpacking: `x_k` is column `k`, `v_k` column `D + k`,
+/// `t` column `2D` (the layout of `Body`). On Zen 3 this is faster than
+/// one gather per field (seven gathers of four in 3D).
 ///
 /// # Safety
 ///
-/// AVX2 as for [`Kernels`]; every index points at a body of `base`.
+/// AVX2 as for [`Kernels`]; every row points at a body.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 unsafe fn four<const D: usize, const MIN_IMAGE: bool>(
-    base: *const f64,
-    idx: __m128i,
+    rows: [*const f64; 4],
     now: __m256d,
     xi: &Vector<D>,
     vi: &Vector<D>,
     sigma: f64,
     length: f64,
 ) -> __m256d {
-    // SAFETY: the caller's contract.
+    const {
+        assert!(core::mem::offset_of!(Body<D>, x) == 0);
+        assert!(core::mem::offset_of!(Body<D>, v) == 8 * D);
+        assert!(core::mem::offset_of!(Body<D>, t) == 16 * D);
+    };
+    // SAFETY: the caller's contract; each body holds 8 doubles' worth of
+    // bytes (64), and the columns read are the first 2D + 2 ≤ 8.
     unsafe {
+        let zero = _mm256_setzero_pd();
+        let mut col = [zero; 8];
+        for q in 0..=D {
+            // Lanes 0, 2 in one register and 1, 3 in the other: unpacking
+            // gives the columns in lane order 0, 1, 2, 3.
+            let (even, odd) = (two_rows(rows[0], rows[2], 2 * q), two_rows(rows[1], rows[3], 2 * q));
+            col[2 * q] = _mm256_unpacklo_pd(even, odd);
+            col[2 * q + 1] = _mm256_unpackhi_pd(even, odd);
+        }
         let half = 0.5 * length;
-        // (No closures here or below: a closure is a function of its own,
-        // built without AVX2, and would call the intrinsics out of line.)
-        let field = FieldGather { base, idx };
-        let x0 = core::mem::offset_of!(Body<D>, x);
-        let v0 = core::mem::offset_of!(Body<D>, v);
-        let dt = _mm256_sub_pd(now, field.at(core::mem::offset_of!(Body<D>, t)));
-        let (zero, lengths) = (_mm256_setzero_pd(), _mm256_set1_pd(length));
+        let dt = _mm256_sub_pd(now, col[2 * D]);
+        let lengths = _mm256_set1_pd(length);
         let (mut b, mut r2, mut v2) = (zero, zero, zero);
         for k in 0..D {
-            let v = field.at(v0 + 8 * k);
-            let xj = _mm256_add_pd(field.at(x0 + 8 * k), _mm256_mul_pd(v, dt));
+            let v = col[D + k];
+            let xj = _mm256_add_pd(col[k], _mm256_mul_pd(v, dt));
             let own = _mm256_set1_pd(xi[k]);
             let r = _mm256_sub_pd(xj, own);
             let below = _mm256_cmp_pd::<_CMP_LT_OQ>(r, _mm256_set1_pd(-half));
@@ -83,23 +96,16 @@ unsafe fn four<const D: usize, const MIN_IMAGE: bool>(
     }
 }
 
-/// Four bodies' values of one field.
-struct FieldGather {
-    base: *const f64,
-    idx: __m128i,
-}
-
-impl FieldGather {
-    /// The doubles at byte `offset` of each body.
-    ///
-    /// # Safety
-    ///
-    /// As [`four`].
-    #[inline(always)]
-    unsafe fn at(&self, offset: usize) -> __m256d {
-        // SAFETY: the caller's contract.
-        unsafe { _mm256_i32gather_pd::<8>(self.base.add(offset / 8), self.idx) }
-    }
+/// Doubles `at` and `at + 1` of the rows `a` (low half) and `b` (high).
+/// A function, not a closure, so that it inlines into AVX2 code.
+///
+/// # Safety
+///
+/// AVX2; both rows hold `at + 2` doubles.
+#[inline(always)]
+unsafe fn two_rows(a: *const f64, b: *const f64, at: usize) -> __m256d {
+    // SAFETY: the caller's contract.
+    unsafe { _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_loadu_pd(a.add(at))), _mm_loadu_pd(b.add(at))) }
 }
 
 impl Kernels for Avx2 {
@@ -120,12 +126,11 @@ impl Kernels for Avx2 {
         // the bodies (the gathers read them).
         unsafe {
             const { assert!(LANES == 8 && core::mem::size_of::<Body<D>>() == 64) };
-            let base = body.as_ptr().cast::<f64>();
-            // Bodies are 64 bytes = 8 doubles apart.
-            let idx = _mm256_slli_epi32::<3>(_mm256_loadu_si256(lane.as_ptr().cast()));
+            let base = body.as_ptr();
+            let rows: [*const f64; LANES] = core::array::from_fn(|l| base.add(lane[l] as usize).cast::<f64>());
             let now4 = _mm256_set1_pd(now);
-            let lo = four::<D, MIN_IMAGE>(base, _mm256_castsi256_si128(idx), now4, xi, vi, sigma, length);
-            let hi = four::<D, MIN_IMAGE>(base, _mm256_extracti128_si256::<1>(idx), now4, xi, vi, sigma, length);
+            let lo = four::<D, MIN_IMAGE>([rows[0], rows[1], rows[2], rows[3]], now4, xi, vi, sigma, length);
+            let hi = four::<D, MIN_IMAGE>([rows[4], rows[5], rows[6], rows[7]], now4, xi, vi, sigma, length);
             _mm256_storeu_pd(out.as_mut_ptr(), lo);
             _mm256_storeu_pd(out.as_mut_ptr().add(4), hi);
         }
