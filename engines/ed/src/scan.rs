@@ -9,7 +9,7 @@ use crate::collision::{minimum_image, pair_time, pair_time_within};
 use crate::kernels::{Avx2, Avx512};
 use crate::kernels::{Batch, Kernels, Portable};
 use crate::state::{EdEngine, Strategy};
-use crate::types::{Body, Events, Pending, LANES, MAX_NEIGHBOURS, NONE, NO_SLOT};
+use crate::types::{Body, Events, Pending, MAX_NEIGHBOURS, NONE, NO_SLOT};
 use hardsoft_core::{SimdPath, Vector};
 
 impl<const D: usize> EdEngine<D> {
@@ -160,14 +160,9 @@ impl<const D: usize> EdEngine<D> {
         let (list, n) = (&self.lists[i].members, self.lists[i].len as usize);
         // All members' times first, then the two earliest: no branch
         // between the chunks, so they overlap in the pipeline.
-        let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
-        for start in (0..n.div_ceil(LANES)).map(|c| c * LANES) {
-            // Lanes past the end read `i` itself (r12 = 0: no contact).
-            let lane: &[u32; LANES] = list[start..start + LANES].try_into().unwrap();
-            // SAFETY: `K` is the engine's path (see `scan`).
-            times[start..start + LANES]
-                .copy_from_slice(&unsafe { K::lane_times::<D, true>(&self.body, lane, now, &xi, &vi, sigma, length) });
-        }
+        // Slots past the end read `i` itself (r12 = 0: no contact).
+        // SAFETY: `K` is the engine's path (see `scan`).
+        let times = unsafe { K::batch_times::<D, true>(&self.body, list, n, now, &xi, &vi, sigma, length) };
         let pending = |(t, l): (f64, usize)| match l {
             NO_SLOT => exit,
             l => Pending { time: t, partner: list[l], stamp: self.stamp[list[l] as usize] },
@@ -235,15 +230,9 @@ fn flush<K: Kernels, const D: usize>(
     first: &mut Pending,
     second: &mut Pending,
 ) {
-    let n = batch.len;
-    let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
-    for c in 0..n.div_ceil(LANES) {
-        let start = c * LANES;
-        let lane: &[u32; LANES] = batch.lane[start..start + LANES].try_into().unwrap();
-        // SAFETY: `K` is the engine's path (see `EdEngine::scan`).
-        let t = unsafe { K::lane_times::<D, false>(body, lane, f.now, &f.xi, &f.vi, f.sigma, f.length) };
-        times[start..start + LANES].copy_from_slice(&t);
-    }
+    // SAFETY: `K` is the engine's path (see `EdEngine::scan`).
+    let times =
+        unsafe { K::batch_times::<D, false>(body, &batch.lane, batch.len, f.now, &f.xi, &f.vi, f.sigma, f.length) };
     // SAFETY: as above.
     let found = unsafe { K::earliest_two(&times, second.time) };
     let pending = |(t, l): (f64, usize)| {

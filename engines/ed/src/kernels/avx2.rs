@@ -137,6 +137,39 @@ impl Kernels for Avx2 {
         out
     }
 
+    /// Four slots at a time, so that at most three lanes past `n` are
+    /// timed (eight-slot chunks waste up to seven of a list's ~16).
+    #[inline(always)]
+    unsafe fn batch_times<const D: usize, const MIN_IMAGE: bool>(
+        body: &[Body<D>],
+        lane: &[u32; MAX_NEIGHBOURS],
+        n: usize,
+        now: f64,
+        xi: &Vector<D>,
+        vi: &Vector<D>,
+        sigma: f64,
+        length: f64,
+    ) -> [f64; MAX_NEIGHBOURS] {
+        let quads = n.div_ceil(4);
+        // All 32 slots (those past `n` hold valid indices too): a fixed-size
+        // maximum the compiler vectorizes, no branch per slot.
+        assert!((lane.iter().fold(0, |m, &j| m.max(j)) as usize) < body.len());
+        let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
+        // SAFETY: the CPU has AVX2 and the caller is compiled for it (the
+        // contract of `Kernels`); every index read was just checked.
+        unsafe {
+            let base = body.as_ptr();
+            let now4 = _mm256_set1_pd(now);
+            for q in 0..quads {
+                let row = |l: usize| base.add(lane[4 * q + l] as usize).cast::<f64>();
+                let rows = [row(0), row(1), row(2), row(3)];
+                let t = four::<D, MIN_IMAGE>(rows, now4, xi, vi, sigma, length);
+                _mm256_storeu_pd(times.as_mut_ptr().add(4 * q), t);
+            }
+        }
+        times
+    }
+
     /// [`Portable::earliest_two`](super::Portable) as two minimum
     /// reductions over eight registers and a compare for the lowest slot
     /// holding each minimum: no branch per slot (see the AVX-512 form).

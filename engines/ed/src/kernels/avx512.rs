@@ -37,7 +37,7 @@ impl Kernels for Avx512 {
             // Bodies are 64 bytes = 8 doubles apart.
             let idx = _mm256_slli_epi32::<3>(_mm256_loadu_si256(lane.as_ptr().cast()));
             // (No closure calls an intrinsic: a closure is a function of its
-        // own, built without AVX-512, and would call it out of line.)
+            // own, built without AVX-512, and would call it out of line.)
             let field = |offset: usize| -> *const f64 { base.add(offset / 8) };
             let x0 = core::mem::offset_of!(Body<D>, x);
             let v0 = core::mem::offset_of!(Body<D>, v);

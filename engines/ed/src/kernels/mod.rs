@@ -56,6 +56,36 @@ pub(crate) trait Kernels {
         length: f64,
     ) -> [f64; LANES];
 
+    /// The contact times of the first `n` slots of `lane` ([`Self::lane_times`]),
+    /// `∞` in the slots past them: in chunks of the form's width, the
+    /// slots past `n` up to the chunk's end holding bodies with no contact
+    /// (the scanning particle itself), so the same times on every form.
+    ///
+    /// # Safety
+    ///
+    /// See [`Kernels`].
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn batch_times<const D: usize, const MIN_IMAGE: bool>(
+        body: &[Body<D>],
+        lane: &[u32; MAX_NEIGHBOURS],
+        n: usize,
+        now: f64,
+        xi: &Vector<D>,
+        vi: &Vector<D>,
+        sigma: f64,
+        length: f64,
+    ) -> [f64; MAX_NEIGHBOURS] {
+        let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
+        for start in (0..n.div_ceil(LANES)).map(|c| c * LANES) {
+            let eight: &[u32; LANES] = lane[start..start + LANES].try_into().unwrap();
+            // SAFETY: the caller's contract.
+            let t = unsafe { Self::lane_times::<D, MIN_IMAGE>(body, eight, now, xi, vi, sigma, length) };
+            times[start..start + LANES].copy_from_slice(&t);
+        }
+        times
+    }
+
     /// The earliest and the second earliest of `times` that come before
     /// `horizon`, as `(time, slot)`, ties to the lower slot: what `rank` of
     /// the scans gives taking the slots one by one in order.
@@ -153,6 +183,43 @@ mod tests {
                     assert_eq!(times[l].to_bits(), t.to_bits(), "{path}: lane {l} of {lane:?} from {i}, shifted");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn batch_times_are_the_portable_ones_for_every_count() {
+        on_every_path!(batch_times_case);
+    }
+
+    fn batch_times_case<K: Kernels>(path: SimdPath) {
+        let mut u = crate::collision::uniform(29);
+        let length = 5.0;
+        let body: Vec<Body<2>> = (0..40)
+            .map(|k| Body {
+                x: Vector::<2>::from_fn(|_, _| length * u().abs()),
+                v: Vector::<2>::from_fn(|_, _| u()),
+                t: 0.1 * u(),
+                next: NONE,
+                cell: k,
+            })
+            .collect();
+        for round in 0..3000 {
+            let (i, n) = (round % 40, round % (MAX_NEIGHBOURS + 1));
+            let b = &body[i];
+            let (now, sigma) = (0.2, 1.0);
+            let (xi, vi) = (b.x + b.v * (now - b.t), b.v);
+            // Slots past `n` hold the particle itself, as lists and batches do.
+            let lane: [u32; MAX_NEIGHBOURS] =
+                core::array::from_fn(|l| if l < n { (20.0 * (u() + 1.0)) as u32 } else { i as u32 });
+            // SAFETY: `K` is a path this CPU has; the portable one runs anywhere.
+            let (got, want) = unsafe {
+                (
+                    K::batch_times::<2, true>(&body, &lane, n, now, &xi, &vi, sigma, length),
+                    Portable::batch_times::<2, true>(&body, &lane, n, now, &xi, &vi, sigma, length),
+                )
+            };
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{path}: {n} slots from {i}");
+            assert!(got[n..].iter().all(|t| *t == f64::INFINITY), "{path}: a slot past {n} has a time");
         }
     }
 
