@@ -3,48 +3,27 @@
 //! data files), with the TC rule, in narrow boxes, and by
 //! collision targets.
 
+#[path = "../../core/tests/support/resume.rs"]
+mod resume;
+
 use hardsoft_core::lattice::lattice_start;
 use hardsoft_core::{theory, Checkpoint, Dec, Enc, Engine, Target};
 use hardsoft_ed::{EdConfig, EdEngine, Strategy};
-
-fn snapshot<E: Checkpoint>(e: &E) -> Vec<u8> {
-    e.sealed()
-}
-
-fn restore<E: Checkpoint>(file: &[u8]) -> E {
-    E::from_sealed(file).expect("a whole snapshot of this engine")
-}
+use resume::{advance_both, snapshot};
 
 fn check<const D: usize>(n: usize, nu: f64, config: EdConfig, free_times: f64) {
     let state = lattice_start::<D>(n, nu, 9);
     let t_end = free_times * theory::enskog_time(D, nu, 1.0, 1.0, 1.0);
     let mut whole = EdEngine::<D>::new(&state, config).unwrap();
-    whole.advance(Target::Time(t_end)).unwrap();
+    let resumed = EdEngine::<D>::new(&state, config).unwrap();
+    let resumed = advance_both(&mut whole, resumed, Target::Time(t_end), 1, |chunk| chunk * 2 + 3);
     assert!(whole.collisions() > 2 * n as u64, "the run must collide");
     if config.contact_time > 0.0 {
         assert!(whole.counters().tc_elastic > 0, "the TC rule must act");
     }
-    let mut resumed = EdEngine::<D>::new(&state, config).unwrap();
-    let mut chunk = 1;
-    loop {
-        let done = resumed.advance_some(Target::Time(t_end), chunk).unwrap();
-        let file = snapshot(&resumed);
-        resumed = restore(&file);
-        assert_eq!(snapshot(&resumed), file, "a restored engine saves the same bytes");
-        if done {
-            break;
-        }
-        chunk = chunk * 2 + 3;
-    }
-    assert!(snapshot(&resumed) == snapshot(&whole), "{D}D N = {n}: the resumed engine differs");
-    assert_eq!(resumed.kinetic_energy().to_bits(), whole.kinetic_energy().to_bits());
     assert_eq!(resumed.virial().to_bits(), whole.virial().to_bits());
     let c = whole.collisions() + n as u64;
-    whole.advance(Target::Collisions(c)).unwrap();
-    while !resumed.advance_some(Target::Collisions(c), 11).unwrap() {
-        resumed = restore(&snapshot(&resumed));
-    }
-    assert!(snapshot(&resumed) == snapshot(&whole));
+    let resumed = advance_both(&mut whole, resumed, Target::Collisions(c), 11, |chunk| chunk);
     assert_eq!(resumed.state().positions, whole.state().positions);
 }
 

@@ -2,17 +2,13 @@
 //! bit as the uninterrupted engine does, so that a resumed run gives
 //! byte-identical data files.
 
+#[path = "../../core/tests/support/resume.rs"]
+mod resume;
+
 use hardsoft_core::lattice::lattice_start;
 use hardsoft_core::{theory, Checkpoint, Dec, Engine, Target};
 use hardsoft_md::{MdConfig, MdEngine};
-
-fn snapshot<E: Checkpoint>(e: &E) -> Vec<u8> {
-    e.sealed()
-}
-
-fn restore<E: Checkpoint>(file: &[u8]) -> E {
-    E::from_sealed(file).expect("a whole snapshot of this engine")
-}
+use resume::{advance_both, snapshot};
 
 fn check<const D: usize>(n: usize, nu: f64, restitution: f64, clamp: bool) {
     let state = lattice_start::<D>(n, nu, 5);
@@ -20,33 +16,15 @@ fn check<const D: usize>(n: usize, nu: f64, restitution: f64, clamp: bool) {
     let config = MdConfig { contact_time: tc, restitution, dt: tc / 20.0, clamp, max_overlap: 0.5 };
     let t_end = 8.0 * theory::enskog_time(D, nu, 1.0, 1.0, 1.0);
     let mut whole = MdEngine::<D>::new(&state, config).unwrap();
-    whole.advance(Target::Time(t_end)).unwrap();
-    assert!(whole.neighbour_rebuilds() > 3 && whole.collisions() > n as u64, "the run must rebuild and collide");
-
     // Interrupted at uneven step counts, each time through a file image.
-    let mut resumed = MdEngine::<D>::new(&state, config).unwrap();
-    let mut chunk = 1;
-    loop {
-        let done = resumed.advance_some(Target::Time(t_end), chunk).unwrap();
-        let file = snapshot(&resumed);
-        resumed = restore(&file);
-        assert_eq!(snapshot(&resumed), file, "a restored engine saves the same bytes");
-        if done {
-            break;
-        }
-        chunk = chunk * 3 + 1;
-    }
+    let resumed = MdEngine::<D>::new(&state, config).unwrap();
+    let resumed = advance_both(&mut whole, resumed, Target::Time(t_end), 1, |chunk| chunk * 3 + 1);
+    assert!(whole.neighbour_rebuilds() > 3 && whole.collisions() > n as u64, "the run must rebuild and collide");
     assert_eq!(resumed.steps(), whole.steps());
-    assert!(snapshot(&resumed) == snapshot(&whole), "{D}D r = {restitution}: the resumed engine differs");
-    assert_eq!(resumed.kinetic_energy().to_bits(), whole.kinetic_energy().to_bits());
     assert_eq!(resumed.multi_contact_fraction().to_bits(), whole.multi_contact_fraction().to_bits());
     // And the same by collision targets.
     let c = whole.collisions() + n as u64;
-    whole.advance(Target::Collisions(c)).unwrap();
-    while !resumed.advance_some(Target::Collisions(c), 7).unwrap() {
-        resumed = restore(&snapshot(&resumed));
-    }
-    assert!(snapshot(&resumed) == snapshot(&whole));
+    advance_both(&mut whole, resumed, Target::Collisions(c), 7, |chunk| chunk);
 }
 
 #[test]
