@@ -98,16 +98,21 @@ fn hcs_ratio<const D: usize>(n: usize, nu: f64, r: f64, seeds: u64, taus: &[f64]
         .collect()
 }
 
-#[test]
-fn homogeneous_cooling_follows_haff_3d() {
-    let rows = hcs_ratio::<3>(8000, 0.25, 0.99, 3, &[0.5, 1.0, 2.0, 5.0, 10.0]);
-    for (tau, mean, se) in rows {
-        println!("3D tau={tau}: E/E_haff = {mean:.4} ± {se:.4}");
-        // 2 %: the acceptance bound. Known contributions: the Sonine
-        // correction (0.05 % at r = 0.99), g_3 of Carnahan–Starling (≲ 1 % in
-        // the rate, which enters E at τ = 10 as ≲ 1.8 %), statistics (printed).
+/// `E/E_Haff` at τ = 0.5 … 10 (r = 0.99, mean over `seeds`) within 2 %
+/// of 1, the acceptance bound; the measured ratios are printed.
+fn assert_follows_haff<const D: usize>(n: usize, nu: f64, seeds: u64) {
+    for (tau, mean, se) in hcs_ratio::<D>(n, nu, 0.99, seeds, &[0.5, 1.0, 2.0, 5.0, 10.0]) {
+        println!("{D}D tau={tau}: E/E_haff = {mean:.4} ± {se:.4}");
         assert!((mean - 1.0).abs() < 0.02, "tau={tau}: {mean} ± {se}");
     }
+}
+
+#[test]
+fn homogeneous_cooling_follows_haff_3d() {
+    // Known contributions to the deviation: the Sonine correction (0.05 % at
+    // r = 0.99), g_3 of Carnahan–Starling (≲ 1 % in the rate, which enters E
+    // at τ = 10 as ≲ 1.8 %), statistics (printed).
+    assert_follows_haff::<3>(8000, 0.25, 3);
 }
 
 #[test]
@@ -115,11 +120,7 @@ fn homogeneous_cooling_follows_haff_2d() {
     // L = 35 σ = 70 a, below L_c ≈ 150 a at r = 0.99 (`docs/physics.md`). This box
     // already cools a little slower than Haff (+0.9 % ± 0.3 % at τ = 10 over
     // 16 replicas, a finite-box effect), inside the 2 % of the acceptance.
-    let rows = hcs_ratio::<2>(400, 0.25, 0.99, 8, &[0.5, 1.0, 2.0, 5.0, 10.0]);
-    for (tau, mean, se) in rows {
-        println!("2D tau={tau}: E/E_haff = {mean:.4} ± {se:.4}");
-        assert!((mean - 1.0).abs() < 0.02, "tau={tau}: {mean} ± {se}");
-    }
+    assert_follows_haff::<2>(400, 0.25, 8);
 }
 
 #[test]
