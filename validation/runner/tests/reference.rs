@@ -34,11 +34,24 @@ fn scene_3d() -> Scene {
 }
 
 fn scene_3d_with(stop: &str, md: &str) -> Scene {
+    parity_scene(3, 343, stop, md)
+}
+
+/// 2D, N = 256, ν = 0.25, r = 0.9, τ_c(0) = 0.05, to t = 4 (about 6
+/// collisions per particle; t_E(0) = 0.56).
+fn scene_2d() -> Scene {
+    parity_scene(2, 256, "time = 4.0", "")
+}
+
+/// The gas of the parity tests (ν = 0.25, r = 0.9, τ_c(0) = 0.05, 21
+/// linear samples), run by our MD and both codes: `stop` is the `[stop]`
+/// section, `md` more keys of `[md]`.
+fn parity_scene(dim: usize, particles: usize, stop: &str, md: &str) -> Scene {
     Scene::from_toml(&format!(
         r#"
-description = "reference parity 3D"
-dim = 3
-particles = 343
+description = "reference parity {dim}D"
+dim = {dim}
+particles = {particles}
 volume_fraction = 0.25
 restitution = 0.9
 seed = 7
@@ -53,30 +66,6 @@ samples = 21
 spacing = "linear"
 "#
     ))
-    .unwrap()
-}
-
-/// 2D, N = 256, ν = 0.25, r = 0.9, τ_c(0) = 0.05, to t = 4 (about 6
-/// collisions per particle; t_E(0) = 0.56).
-fn scene_2d() -> Scene {
-    Scene::from_toml(
-        r#"
-description = "reference parity 2D"
-dim = 2
-particles = 256
-volume_fraction = 0.25
-restitution = 0.9
-seed = 7
-engines = ["md", "lammps", "liggghts"]
-[stop]
-time = 4.0
-[md]
-tau_c0 = 0.05
-[output]
-samples = 21
-spacing = "linear"
-"#,
-    )
     .unwrap()
 }
 
