@@ -6,7 +6,7 @@
 use super::html::Section;
 use super::plot::{font, render_drawing, Drawing};
 use anyhow::Context;
-use hardsoft_series::checks::{GateRecord, GateSummary, StressDetail};
+use hardsoft_series::checks::{GateResult, GateSummary, StressDetail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -19,7 +19,7 @@ pub fn is_stress_dir(p: &Path) -> bool {
 }
 
 /// A stress row's expected and observed outcome.
-fn detail(g: &GateRecord) -> Option<StressDetail> {
+fn detail(g: &GateResult) -> Option<StressDetail> {
     serde_json::from_value(g.detail.clone()).ok()
 }
 

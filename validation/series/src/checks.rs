@@ -5,17 +5,22 @@ use anyhow::Context;
 use serde_json::Value;
 use std::path::Path;
 
-/// A measured value against a tolerance with its reason.
-#[derive(Clone, Debug)]
+/// A measured value against a tolerance with its reason: one gate, as the
+/// `summary.json` of `hardsoft validate` holds it. Fields in alphabetical
+/// order, the order the file has always had.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GateResult {
+    pub detail: Value,
     pub id: String,
     pub metric: String,
-    pub value: f64,
-    pub tolerance: f64,
-    pub reason: String,
     pub passed: bool,
+    pub reason: String,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub tolerance: f64,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub value: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub wall_s: f64,
-    pub detail: Value,
 }
 
 /// A row that has not finished after this long is a failure ("hung").
@@ -28,49 +33,17 @@ pub fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Err
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
-/// One gate of the `summary.json` of `hardsoft validate`. Fields in
-/// alphabetical order, the order the file has always had.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct GateRecord {
-    pub detail: Value,
-    pub id: String,
-    pub metric: String,
-    pub passed: bool,
-    pub reason: String,
-    #[serde(deserialize_with = "nan_if_null")]
-    pub tolerance: f64,
-    #[serde(deserialize_with = "nan_if_null")]
-    pub value: f64,
-    #[serde(deserialize_with = "nan_if_null")]
-    pub wall_s: f64,
-}
-
-impl From<&GateResult> for GateRecord {
-    fn from(g: &GateResult) -> Self {
-        Self {
-            detail: g.detail.clone(),
-            id: g.id.clone(),
-            metric: g.metric.clone(),
-            passed: g.passed,
-            reason: g.reason.clone(),
-            tolerance: g.tolerance,
-            value: g.value,
-            wall_s: g.wall_s,
-        }
-    }
-}
-
 /// The `summary.json` of `hardsoft validate`: every gate, and whether all
 /// passed.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GateSummary {
-    pub gates: Vec<GateRecord>,
+    pub gates: Vec<GateResult>,
     pub passed: bool,
 }
 
 impl GateSummary {
     pub fn new(results: &[GateResult]) -> Self {
-        Self { gates: results.iter().map(GateRecord::from).collect(), passed: results.iter().all(|g| g.passed) }
+        Self { gates: results.to_vec(), passed: results.iter().all(|g| g.passed) }
     }
 
     /// `dir/summary.json` of a validate run.
