@@ -96,6 +96,13 @@ pub struct Measured {
     pub reason: String,
 }
 
+impl Measured {
+    /// `value` against `tolerance`: passed when within it.
+    fn within(value: f64, tolerance: f64, detail: Value, reason: String) -> Self {
+        Self { value, tolerance, passed: value <= tolerance, detail, reason }
+    }
+}
+
 type Measure = Box<dyn Fn(&Gate, &Input) -> anyhow::Result<Measured> + Send + Sync>;
 
 /// One row of the table.
@@ -236,13 +243,12 @@ fn enskog_gates() -> Vec<Gate> {
                         .collect::<anyhow::Result<_>>()?;
                     let (m, se) = mean_se(&rel);
                     let tol = g.tolerance + 3.0 * se;
-                    Ok(Measured {
-                        value: m.abs(),
-                        tolerance: tol,
-                        passed: m.abs() <= tol,
-                        detail: json!({ "relative_deviation": m, "standard_error": se }),
-                        reason: g.reason.replace("{3se}", &format!("{:.1e}", 3.0 * se)),
-                    })
+                    Ok(Measured::within(
+                        m.abs(),
+                        tol,
+                        json!({ "relative_deviation": m, "standard_error": se }),
+                        g.reason.replace("{3se}", &format!("{:.1e}", 3.0 * se)),
+                    ))
                 },
             )
         })
@@ -298,13 +304,12 @@ fn haff_gates() -> Vec<Gate> {
                             (worst, worst_tol, worst_tau) = (dev, tol, taus[k]);
                         }
                     }
-                    Ok(Measured {
-                        value: worst,
-                        tolerance: worst_tol,
-                        passed: worst <= worst_tol,
-                        detail: json!({ "worst_tau": worst_tau }),
-                        reason: g.reason.replace("{tau}", &format!("{worst_tau:.3}")),
-                    })
+                    Ok(Measured::within(
+                        worst,
+                        worst_tol,
+                        json!({ "worst_tau": worst_tau }),
+                        g.reason.replace("{tau}", &format!("{worst_tau:.3}")),
+                    ))
                 },
             )
         })
@@ -374,13 +379,12 @@ fn tc_measure(g: &Gate, input: &Input, tau_c0: f64) -> anyhow::Result<Measured> 
         }
     }
     let tol = theory_error + 3.0 * se_at;
-    Ok(Measured {
-        value: worst.abs(),
-        tolerance: tol,
-        passed: worst.abs() <= tol,
-        detail: json!({ "signed_deviation": worst, "at_tau": at }),
-        reason: g.reason.replace("{3se}", &format!("{:.1e}", 3.0 * se_at)),
-    })
+    Ok(Measured::within(
+        worst.abs(),
+        tol,
+        json!({ "signed_deviation": worst, "at_tau": at }),
+        g.reason.replace("{3se}", &format!("{:.1e}", 3.0 * se_at)),
+    ))
 }
 
 // ---------------------------------------------------------------- MD
@@ -405,13 +409,7 @@ fn md_binary_gate() -> Gate {
                         "worst_error": c.worst_error })
                 })
                 .collect();
-            Ok(Measured {
-                value: worst,
-                tolerance: g.tolerance,
-                passed: worst <= g.tolerance,
-                detail: json!(rows),
-                reason: g.reason.clone(),
-            })
+            Ok(Measured::within(worst, g.tolerance, json!(rows), g.reason.clone()))
         },
     )
 }
