@@ -207,20 +207,31 @@ pub struct Task {
 }
 
 impl Task {
-    /// The finished task's record, when resuming one.
-    pub fn finished(&self) -> anyhow::Result<Option<Vec<u8>>> {
-        if !(self.resume && self.done.exists()) {
-            return Ok(None);
-        }
-        read_sealed(&self.done).map(Some)
+    /// The finished task's record, read by `f`, when resuming one.
+    pub fn finished<T>(&self, f: impl FnOnce(&mut Dec) -> Result<T, CheckpointError>) -> anyhow::Result<Option<T>> {
+        self.resumed(&self.done, f)
     }
 
-    /// The snapshot of the task in progress, when resuming one.
-    pub fn in_progress(&self) -> anyhow::Result<Option<Vec<u8>>> {
-        if !(self.resume && self.progress.exists()) {
+    /// The snapshot of the task in progress, read by `f`, when resuming one.
+    pub fn in_progress<T>(&self, f: impl FnOnce(&mut Dec) -> Result<T, CheckpointError>) -> anyhow::Result<Option<T>> {
+        self.resumed(&self.progress, f)
+    }
+
+    /// The file at `path` read by `f` (every byte of it), when resuming
+    /// and the file is there.
+    fn resumed<T>(
+        &self,
+        path: &Path,
+        f: impl FnOnce(&mut Dec) -> Result<T, CheckpointError>,
+    ) -> anyhow::Result<Option<T>> {
+        if !(self.resume && path.exists()) {
             return Ok(None);
         }
-        read_sealed(&self.progress).map(Some)
+        let bytes = read_sealed(path)?;
+        let mut d = Dec::unseal(&bytes).map_err(refused(path))?;
+        let v = f(&mut d).map_err(refused(path))?;
+        d.finish().map_err(refused(path))?;
+        Ok(Some(v))
     }
 
     /// `Err(Interrupted)` once a stop was asked for (before starting).
@@ -248,35 +259,6 @@ impl Task {
         }
         Ok(())
     }
-
-    /// Reads the record of a finished task.
-    pub fn decode_done<T>(
-        &self,
-        bytes: &[u8],
-        f: impl FnOnce(&mut Dec) -> Result<T, CheckpointError>,
-    ) -> anyhow::Result<T> {
-        decode_at(&self.done, bytes, f)
-    }
-
-    /// Reads the snapshot of a task in progress.
-    pub fn decode_progress<T>(
-        &self,
-        bytes: &[u8],
-        f: impl FnOnce(&mut Dec) -> Result<T, CheckpointError>,
-    ) -> anyhow::Result<T> {
-        decode_at(&self.progress, bytes, f)
-    }
-}
-
-fn decode_at<T>(
-    path: &Path,
-    bytes: &[u8],
-    f: impl FnOnce(&mut Dec) -> Result<T, CheckpointError>,
-) -> anyhow::Result<T> {
-    let mut d = Dec::unseal(bytes).map_err(refused(path))?;
-    let v = f(&mut d).map_err(refused(path))?;
-    d.finish().map_err(refused(path))?;
-    Ok(v)
 }
 
 /// The encoding of a table in a checkpoint: typed cells (a tag, then the

@@ -89,13 +89,14 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
     csv: &Path,
 ) -> anyhow::Result<Sampled<E, C>> {
     let t0 = Instant::now();
-    let (mut engine, mut p, wall_before) = match task.in_progress()? {
-        Some(bytes) => task.decode_progress(&bytes, |d| {
-            let engine = E::load(d)?;
-            let p = Progress::load(d)?;
-            columns.load(d)?;
-            Ok((engine, p, d.f64()?))
-        })?,
+    let resumed = task.in_progress(|d| {
+        let engine = E::load(d)?;
+        let p = Progress::load(d)?;
+        columns.load(d)?;
+        Ok((engine, p, d.f64()?))
+    })?;
+    let (mut engine, mut p, wall_before) = match resumed {
+        Some(resumed) => resumed,
         None => {
             let engine = make()?;
             columns.start(&engine);

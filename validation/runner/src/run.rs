@@ -253,8 +253,8 @@ fn initial_states<const D: usize>(scene: &Scene, opts: &RunOptions, ck: &Checkpo
             let t = Instant::now();
             let dir = replica_dir(out, m, k);
             let task = ck.task(&format!("state-{k}"));
-            if let Some(bytes) = task.finished()? {
-                return resumed_start::<D>(&task, &bytes, &dir.join(STATE_FILE));
+            if let Some(record) = task.finished(|d| Ok((d.string()?, d.string()?, d.f64()?)))? {
+                return resumed_start::<D>(record, &dir.join(STATE_FILE));
             }
             check_stop(out)?;
             let mut sk = scene.clone();
@@ -422,10 +422,10 @@ fn provenance<const D: usize>(
     }
 }
 
-/// A replica's initial state from the record of a finished task and the
-/// state file it wrote (checked against the recorded SHA-256).
-fn resumed_start<const D: usize>(task: &Task, record: &[u8], file: &Path) -> anyhow::Result<Start<D>> {
-    let (sha, info, wall) = task.decode_done(record, |d| Ok((d.string()?, d.string()?, d.f64()?)))?;
+/// A replica's initial state from the record of a finished task (SHA-256,
+/// how it was made, wall time) and the state file it wrote (checked against
+/// the recorded SHA-256).
+fn resumed_start<const D: usize>((sha, info, wall): (String, String, f64), file: &Path) -> anyhow::Result<Start<D>> {
     let text = std::fs::read(file).with_context(|| format!("cannot read {}", file.display()))?;
     let actual = hardsoft_core::state::sha256_hex(&text);
     if actual != sha {
@@ -455,13 +455,13 @@ fn run_engines<const D: usize>(
     let mut out = Vec::new();
     for kind in &scene.engines {
         let mut task = task_of(*kind);
-        if let Some(bytes) = task.finished()? {
-            let (summary, table, error) = task.decode_done(&bytes, |d| {
-                let summary = d.string()?;
-                let table = load_table(d)?;
-                let error = d.string()?;
-                Ok((summary, table, error))
-            })?;
+        let finished = task.finished(|d| {
+            let summary = d.string()?;
+            let table = load_table(d)?;
+            let error = d.string()?;
+            Ok((summary, table, error))
+        })?;
+        if let Some((summary, table, error)) = finished {
             let summary = serde_json::from_str(&summary)?;
             out.push(EngineOutcome { kind: *kind, summary, table, error: (!error.is_empty()).then_some(error) });
             continue;
