@@ -1,8 +1,11 @@
 //! The driver: runs one engine over the sampling grid, row by row, with
-//! checkpoints between chunks of work; the engine adapters give it their
-//! own columns.
+//! checkpoints between chunks of work, and the spatial observables when
+//! the scene asks for them of this engine; the engine adapters give it
+//! their own columns.
 
 use crate::checkpoint::{load_table, save_table, Task};
+use crate::clusters::SpatialObserver;
+use hardsoft_core::scene::EngineKind;
 use hardsoft_core::Scene;
 use hardsoft_core::{Checkpoint, CheckpointError, Dec, Enc, Engine, EngineError, Target};
 use hardsoft_series::{Cell, Grid, Table, BASE_COLUMNS};
@@ -62,37 +65,48 @@ impl Progress {
 }
 
 /// What [`sample_series`] gives back: the engine and columns at the end,
-/// the series, the error that stopped the run if any (the rows before it
-/// are kept), and the wall time spent, over all resumptions.
+/// the series (written to `<engine>.csv`), the error that stopped the run
+/// if any (the rows before it are kept), the wall time spent, over all
+/// resumptions, and the summary entry of the spatial observables (their
+/// files written) when they were taken from this engine.
 pub struct Sampled<E, C> {
     pub engine: E,
     pub columns: C,
     pub table: Table,
     pub error: Option<EngineError>,
     pub wall_s: f64,
+    pub spatial: Option<serde_json::Value>,
 }
 
-/// Drives an engine over the sampling grid and collects the base columns
-/// plus the engine's own. The engine is made by `make`, or read from the
-/// task's checkpoint when resuming; between chunks of `budget` events or
-/// steps the task may write a checkpoint, and on a stop the rows so far go
-/// to `csv` before the run stops.
+/// Drives an engine (`kind`) over the sampling grid and collects the base
+/// columns plus the engine's own into `dir/<engine>.csv`. The engine is
+/// made by `make`, or read from the task's checkpoint when resuming;
+/// between chunks of `budget` events or steps the task may write a
+/// checkpoint, and on a stop the rows so far go to the file before the run
+/// stops.
 #[allow(clippy::too_many_arguments)]
 pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
     make: impl FnOnce() -> anyhow::Result<E>,
     mut columns: C,
+    kind: EngineKind,
     scene: &Scene,
     grid: &Grid,
     budget: u64,
-    pb: &ProgressBar,
+    progress: bool,
     task: &mut Task,
-    csv: &Path,
+    dir: &Path,
 ) -> anyhow::Result<Sampled<E, C>> {
     let t0 = Instant::now();
+    let pb = progress_bar(progress, scene.output.samples as u64, kind.name());
+    let csv = &dir.join(format!("{}.csv", kind.name()));
+    let mut spatial = SpatialObserver::new(scene, grid, dir, kind);
     let resumed = task.in_progress(|d| {
         let engine = E::load(d)?;
         let p = Progress::load(d)?;
         columns.load(d)?;
+        if let Some(o) = spatial.as_mut() {
+            o.load(d)?;
+        }
         Ok((engine, p, d.f64()?))
     })?;
     let (mut engine, mut p, wall_before) = match resumed {
@@ -118,11 +132,14 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
         Grid::Times(ts) => ts.iter().map(|&t| Target::Time(t)).collect(),
         Grid::Collisions(cs) => cs.iter().map(|&c| Target::Collisions(c)).collect(),
     };
-    let snapshot = |engine: &E, p: &Progress, columns: &C| {
+    let snapshot = |engine: &E, p: &Progress, columns: &C, spatial: &Option<SpatialObserver>| {
         let mut e = Enc::new();
         engine.save(&mut e);
         p.save(&mut e);
         columns.save(&mut e);
+        if let Some(o) = spatial {
+            o.save(&mut e);
+        }
         e.f64(wall_before + t0.elapsed().as_secs_f64());
         e
     };
@@ -133,7 +150,7 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
             match engine.advance_some(targets[k], budget) {
                 Ok(true) => break,
                 Ok(false) => {
-                    if let Err(stop) = task.poll(|| snapshot(&engine, &p, &columns)) {
+                    if let Err(stop) = task.poll(|| snapshot(&engine, &p, &columns, &spatial)) {
                         p.table.write(csv)?;
                         return Err(stop);
                     }
@@ -157,20 +174,26 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
             Cell::from(c),
             Cell::from(engine.momentum().norm() / n),
         ];
+        if let Some(o) = spatial.as_mut() {
+            o.observe::<D, _>(&engine, scene);
+        }
         row.extend(columns.row(&mut engine));
         p.table.push(row);
         (p.t_prev, p.c_prev) = (t, c);
         p.next = k + 1;
         pb.set_position(p.next as u64);
         if p.next < targets.len() {
-            if let Err(stop) = task.poll(|| snapshot(&engine, &p, &columns)) {
+            if let Err(stop) = task.poll(|| snapshot(&engine, &p, &columns, &spatial)) {
                 p.table.write(csv)?;
                 return Err(stop);
             }
         }
     }
     let wall_s = wall_before + t0.elapsed().as_secs_f64();
-    Ok(Sampled { engine, columns, table: p.table, error, wall_s })
+    pb.finish_and_clear();
+    p.table.write(csv)?;
+    let spatial = spatial.map(SpatialObserver::finish).transpose()?;
+    Ok(Sampled { engine, columns, table: p.table, error, wall_s, spatial })
 }
 
 /// An engine's summary, its series, and the error that stopped it, if any.

@@ -2,7 +2,7 @@
 //! columns plus the pressure, the TC fraction and the spatial observables.
 
 use crate::checkpoint::Task;
-use crate::driver::{progress_bar, sample_series, Columns, EngineRun, Sampled};
+use crate::driver::{sample_series, Columns, EngineRun, Sampled};
 use hardsoft_core::scene::EngineKind;
 use hardsoft_core::{CheckpointError, Dec, Enc, Engine, Scene, State};
 use hardsoft_ed::{EdConfig, EdEngine};
@@ -14,11 +14,9 @@ use std::path::Path;
 /// Events per chunk between checkpoint checks (about 20 ms).
 const ED_BUDGET: u64 = 1 << 16;
 
-/// The ED columns: the pressure when asked for, the fraction of collisions
-/// made elastic by the TC rule whenever TC is on, and the spatial
-/// observables (clusters, snapshots).
-struct EdColumns<'a> {
-    scene: &'a Scene,
+/// The ED columns: the pressure when asked for, and the fraction of
+/// collisions made elastic by the TC rule whenever TC is on.
+struct EdColumns {
     pressure: bool,
     tc: bool,
     prev_t: f64,
@@ -26,10 +24,9 @@ struct EdColumns<'a> {
     prev_k: f64,
     prev_c: u64,
     prev_tc: u64,
-    spatial: Option<crate::clusters::SpatialObserver>,
 }
 
-impl<const D: usize> Columns<EdEngine<D>> for EdColumns<'_> {
+impl<const D: usize> Columns<EdEngine<D>> for EdColumns {
     fn names(&self) -> Vec<&'static str> {
         let mut v = Vec::new();
         if self.pressure {
@@ -47,9 +44,6 @@ impl<const D: usize> Columns<EdEngine<D>> for EdColumns<'_> {
     }
 
     fn row(&mut self, ed: &mut EdEngine<D>) -> Vec<Cell> {
-        if let Some(o) = self.spatial.as_mut() {
-            o.observe::<D, _>(ed, self.scene);
-        }
         let (t, w, k, c) = (ed.time(), ed.virial(), ed.kinetic_energy(), ed.counters());
         let mut row = Vec::new();
         if self.pressure {
@@ -72,17 +66,11 @@ impl<const D: usize> Columns<EdEngine<D>> for EdColumns<'_> {
         }
         e.u64(self.prev_c);
         e.u64(self.prev_tc);
-        if let Some(o) = &self.spatial {
-            o.save(e);
-        }
     }
 
     fn load(&mut self, d: &mut Dec) -> Result<(), CheckpointError> {
         (self.prev_t, self.prev_w, self.prev_k) = (d.f64()?, d.f64()?, d.f64()?);
         (self.prev_c, self.prev_tc) = (d.u64()?, d.u64()?);
-        if let Some(o) = self.spatial.as_mut() {
-            o.load(d)?;
-        }
         Ok(())
     }
 }
@@ -98,9 +86,7 @@ pub fn run_ed<const D: usize>(
 ) -> EngineRun {
     let contact_time = if break_tc_rule { 0.0 } else { scene.ed_contact_time() };
     let config = EdConfig { restitution: scene.restitution, contact_time };
-    let pb = progress_bar(progress, scene.output.samples as u64, "ed");
     let columns = EdColumns {
-        scene,
         pressure: scene.observe.pressure,
         tc: config.contact_time > 0.0,
         prev_t: 0.0,
@@ -108,14 +94,10 @@ pub fn run_ed<const D: usize>(
         prev_k: 0.0,
         prev_c: 0,
         prev_tc: 0,
-        spatial: crate::clusters::SpatialObserver::new(scene, grid, out, EngineKind::Ed),
     };
-    let csv = out.join("ed.csv");
     let make = || Ok(EdEngine::new(state, config)?);
-    let Sampled { engine: ed, columns, table, error, wall_s } =
-        sample_series::<D, _, _>(make, columns, scene, grid, ED_BUDGET, &pb, task, &csv)?;
-    pb.finish_and_clear();
-    table.write(&csv)?;
+    let Sampled { engine: ed, table, error, wall_s, spatial, .. } =
+        sample_series::<D, _, _>(make, columns, EngineKind::Ed, scene, grid, ED_BUDGET, progress, task, out)?;
     let c = ed.counters();
     let mut summary = EngineSummary::new(
         &table,
@@ -130,8 +112,8 @@ pub fn run_ed<const D: usize>(
         "final_momentum_per_particle": ed.momentum().norm() / scene.particles as f64,
         }),
     );
-    if let Some(o) = columns.spatial {
-        summary.extra.insert("spatial".into(), o.finish()?);
+    if let Some(o) = spatial {
+        summary.extra.insert("spatial".into(), o);
     }
     Ok((summary, table, error))
 }

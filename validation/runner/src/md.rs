@@ -3,9 +3,9 @@
 //! summary.
 
 use crate::checkpoint::Task;
-use crate::driver::{progress_bar, sample_series, Columns, EngineRun, Sampled};
+use crate::driver::{sample_series, Columns, EngineRun, Sampled};
 use hardsoft_core::scene::EngineKind;
-use hardsoft_core::{CheckpointError, Dec, Enc, Engine, Scene, State};
+use hardsoft_core::{Engine, Scene, State};
 use hardsoft_md::{effective_contact, MdEngine};
 use hardsoft_series::summary::EngineSummary;
 use hardsoft_series::Cell;
@@ -15,38 +15,19 @@ use std::path::Path;
 
 pub use hardsoft_md::check_step;
 
-/// The MD columns: contact statistics, and the spatial observables.
-struct MdColumns<'a> {
-    scene: &'a Scene,
-    spatial: Option<crate::clusters::SpatialObserver>,
-}
+/// The MD columns: contact statistics.
+struct MdColumns;
 
-impl<const D: usize> Columns<MdEngine<D>> for MdColumns<'_> {
+impl<const D: usize> Columns<MdEngine<D>> for MdColumns {
     fn names(&self) -> Vec<&'static str> {
         vec!["contacts_per_particle", "multi_contact_fraction", "max_overlap"]
     }
 
     fn row(&mut self, md: &mut MdEngine<D>) -> Vec<Cell> {
-        if let Some(o) = self.spatial.as_mut() {
-            o.observe::<D, _>(md, self.scene);
-        }
         vec![md.contacts_per_particle(), md.multi_contact_fraction(), md.take_max_overlap()]
             .into_iter()
             .map(Cell::Num)
             .collect()
-    }
-
-    fn save(&self, e: &mut Enc) {
-        if let Some(o) = &self.spatial {
-            o.save(e);
-        }
-    }
-
-    fn load(&mut self, d: &mut Dec) -> Result<(), CheckpointError> {
-        if let Some(o) = self.spatial.as_mut() {
-            o.load(d)?;
-        }
-        Ok(())
     }
 }
 
@@ -59,9 +40,6 @@ pub fn run_md<const D: usize>(
     task: &mut Task,
 ) -> EngineRun {
     let config = scene.md_config()?;
-    let pb = progress_bar(progress, scene.output.samples as u64, "md");
-    let columns = MdColumns { scene, spatial: crate::clusters::SpatialObserver::new(scene, grid, out, EngineKind::Md) };
-    let csv = out.join("md.csv");
     // Steps per chunk between checkpoint checks: about 2^20 atom-steps.
     let budget = ((1u64 << 20) / scene.particles.max(1) as u64).max(1);
     // The engine's own checks (the linear stability limit) come first.
@@ -70,10 +48,8 @@ pub fn run_md<const D: usize>(
         check_step(md.contact_law(), config.dt, state.diameter)?;
         Ok(md)
     };
-    let Sampled { engine: md, columns, table, error, wall_s: wall } =
-        sample_series::<D, _, _>(make, columns, scene, grid, budget, &pb, task, &csv)?;
-    pb.finish_and_clear();
-    table.write(&csv)?;
+    let Sampled { engine: md, table, error, wall_s: wall, spatial, .. } =
+        sample_series::<D, _, _>(make, MdColumns, EngineKind::Md, scene, grid, budget, progress, task, out)?;
     let law = *md.contact_law();
     let atom_steps = md.steps() as f64 * scene.particles as f64;
     let mut summary = EngineSummary::new(
@@ -94,8 +70,8 @@ pub fn run_md<const D: usize>(
         "stability_limit_dt": law.stability_limit(),
         }),
     );
-    if let Some(o) = columns.spatial {
-        summary.extra.insert("spatial".into(), o.finish()?);
+    if let Some(o) = spatial {
+        summary.extra.insert("spatial".into(), o);
     }
     if law.clamp() {
         // The clamp changes the outcome of a contact: report what it gives.
