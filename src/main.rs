@@ -435,19 +435,21 @@ fn bench_command(args: BenchArgs) -> anyhow::Result<bool> {
     };
     let o = bench::BenchOptions {
         engine: args.engine.parse()?,
-        dim: args.dim,
-        n: args.n,
-        nu: args.nu,
-        restitution: args.restitution,
+        setup: bench::BenchSetup {
+            dim: args.dim,
+            n: args.n,
+            nu: args.nu,
+            restitution: args.restitution,
+            seed: args.seed,
+            threads: args.threads,
+            repeats: args.repeats,
+        },
         tau_c0: args.tau_c0,
         collisions: args.collisions,
         tau: args.tau,
         steps: args.steps,
         steps_per_contact: args.steps_per_contact,
         thermalize: args.thermalize,
-        threads: args.threads,
-        seed: args.seed,
-        repeats: args.repeats,
         vs,
         work: args.work,
     };

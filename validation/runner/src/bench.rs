@@ -40,14 +40,32 @@ impl std::str::FromStr for BenchEngine {
     }
 }
 
-/// The flags of `hardsoft bench`.
-#[derive(Clone, Debug)]
-pub struct BenchOptions {
-    pub engine: BenchEngine,
+/// The gas and how it is timed: the flags of `hardsoft bench` that its
+/// result repeats as they were given.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BenchSetup {
     pub dim: usize,
     pub n: usize,
     pub nu: f64,
     pub restitution: f64,
+    pub seed: u64,
+    /// Rayon threads for the engine (the MD force loop).
+    pub threads: usize,
+    /// Timed repeats; the median is reported.
+    pub repeats: usize,
+}
+
+impl Default for BenchSetup {
+    fn default() -> Self {
+        Self { dim: 3, n: 8788, nu: 0.25, restitution: 1.0, seed: 1, threads: 1, repeats: 1 }
+    }
+}
+
+/// The flags of `hardsoft bench`.
+#[derive(Clone, Debug)]
+pub struct BenchOptions {
+    pub engine: BenchEngine,
+    pub setup: BenchSetup,
     /// TC contact time (ED) or soft contact time (MD) over `t_E(0)`. ED
     /// default 0 (no TC), MD default 0.01.
     pub tau_c0: Option<f64>,
@@ -63,11 +81,6 @@ pub struct BenchOptions {
     /// Thermalizing collisions per particle in the preparation (scene
     /// default when `None`).
     pub thermalize: Option<f64>,
-    /// Rayon threads for the engine (the MD force loop).
-    pub threads: usize,
-    pub seed: u64,
-    /// Timed repeats; the median is reported.
-    pub repeats: usize,
     /// Also run this reference code on the same state (MD only).
     pub vs: Option<ReferenceCode>,
     /// Folder for the reference deck and log [default: a temporary folder].
@@ -78,19 +91,13 @@ impl Default for BenchOptions {
     fn default() -> Self {
         Self {
             engine: BenchEngine::Ed,
-            dim: 3,
-            n: 8788,
-            nu: 0.25,
-            restitution: 1.0,
+            setup: BenchSetup::default(),
             tau_c0: None,
             collisions: None,
             tau: None,
             steps: None,
             steps_per_contact: 50.0,
             thermalize: None,
-            threads: 1,
-            seed: 1,
-            repeats: 1,
             vs: None,
             work: None,
         }
@@ -108,10 +115,11 @@ const MD_WARMUP_COLLISIONS_PER_PARTICLE: f64 = 1.0;
 /// The scene the flags describe (validated like a user's scene; the error
 /// names the flag).
 pub fn bench_scene(o: &BenchOptions) -> anyhow::Result<Scene> {
-    if o.repeats == 0 {
+    let g = &o.setup;
+    if g.repeats == 0 {
         bail!("--repeats = 0: at least one timed repeat is needed");
     }
-    if o.threads == 0 {
+    if g.threads == 0 {
         bail!("--threads = 0: at least one thread is needed");
     }
     let engine = match o.engine {
@@ -121,7 +129,7 @@ pub fn bench_scene(o: &BenchOptions) -> anyhow::Result<Scene> {
     let mut text = format!(
         "description = \"hardsoft bench {engine}\"\ndim = {}\nparticles = {}\nvolume_fraction = {:?}\n\
          restitution = {:?}\nseed = {}\nengines = [\"{engine}\"]\n",
-        o.dim, o.n, o.nu, o.restitution, o.seed
+        g.dim, g.n, g.nu, g.restitution, g.seed
     );
     if let Some(t) = o.thermalize {
         text.push_str(&format!("[init]\nthermalize_collisions = {t:?}\n"));
@@ -138,11 +146,11 @@ pub fn bench_scene(o: &BenchOptions) -> anyhow::Result<Scene> {
                 (Some(_), Some(_)) => bail!("give --collisions or --tau, not both"),
                 (Some(tau), None) => text.push_str(&format!("[stop]\ntau = {tau:?}\n")),
                 (None, c) => {
-                    let c = c.unwrap_or(ED_COLLISIONS_PER_PARTICLE * o.n as u64);
+                    let c = c.unwrap_or(ED_COLLISIONS_PER_PARTICLE * g.n as u64);
                     if c == 0 {
                         bail!("--collisions = 0: time at least one collision");
                     }
-                    text.push_str(&format!("[stop]\ncollisions = {:?}\n", 2.0 * c as f64 / o.n as f64));
+                    text.push_str(&format!("[stop]\ncollisions = {:?}\n", 2.0 * c as f64 / g.n as f64));
                 }
             }
             text.push_str(&format!("[ed]\ntau_c0 = {:?}\n", o.tau_c0.unwrap_or(0.0)));
@@ -240,27 +248,23 @@ fn timed(f: impl FnOnce() -> anyhow::Result<f64>) -> anyhow::Result<Timed> {
     Ok(Timed { wall_s: w0.elapsed().as_secs_f64(), cpu_s: cpu_seconds() - c0, work })
 }
 
-/// What `hardsoft bench` measured; `--json` prints it (keys sorted), the
-/// terminal line is [`describe`]. Fields in alphabetical order.
+/// What `hardsoft bench` measured; `--json` prints it (keys sorted, the
+/// flattened ones among the rest), the terminal line is [`describe`].
+/// Fields in alphabetical order.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct BenchResult {
     pub build: String,
     pub contact_time: f64,
     pub cpu_s: f64,
-    pub dim: usize,
     pub engine: String,
-    pub n: usize,
-    pub nu: f64,
     pub peak_rss_bytes: Option<u64>,
     pub peak_rss_bytes_per_particle: Option<f64>,
     pub prepare_s: f64,
-    pub repeats: usize,
-    pub restitution: f64,
     pub rss_bytes: Option<u64>,
-    pub seed: u64,
+    #[serde(flatten)]
+    pub setup: BenchSetup,
     pub tau_c0: f64,
     pub thermalize_binary_collisions: Option<u64>,
-    pub threads: usize,
     pub version: String,
     pub wall_s: f64,
     #[serde(flatten)]
@@ -339,7 +343,7 @@ impl std::fmt::Display for BenchResult {
 pub fn bench(o: &BenchOptions) -> anyhow::Result<BenchResult> {
     let scene = bench_scene(o)?;
     let pool =
-        rayon::ThreadPoolBuilder::new().num_threads(o.threads).build().context("cannot start the thread pool")?;
+        rayon::ThreadPoolBuilder::new().num_threads(o.setup.threads).build().context("cannot start the thread pool")?;
     match scene.dim {
         2 => pool.install(|| bench_dim::<2>(o, scene)),
         3 => pool.install(|| bench_dim::<3>(o, scene)),
@@ -353,23 +357,17 @@ fn bench_dim<const D: usize>(o: &BenchOptions, mut scene: Scene) -> anyhow::Resu
     let prepare_s = started.elapsed().as_secs_f64();
     let mut out = BenchResult {
         build: if cfg!(debug_assertions) { "debug" } else { "release" }.to_string(),
-        dim: D,
         engine: match o.engine {
             BenchEngine::Ed => "ed",
             BenchEngine::Md => "md",
         }
         .to_string(),
-        n: o.n,
-        nu: o.nu,
         prepare_s,
-        repeats: o.repeats,
-        restitution: o.restitution,
-        seed: o.seed,
+        setup: BenchSetup { dim: D, ..o.setup.clone() },
         thermalize_binary_collisions: match prep {
             StateOrigin::Generated { thermalize_binary_collisions, .. } => Some(thermalize_binary_collisions),
             StateOrigin::File { .. } => None,
         },
-        threads: o.threads,
         version: env!("CARGO_PKG_VERSION").to_string(),
         ..BenchResult::default()
     };
@@ -379,7 +377,7 @@ fn bench_dim<const D: usize>(o: &BenchOptions, mut scene: Scene) -> anyhow::Resu
     }
     out.peak_rss_bytes = peak_rss_bytes();
     out.rss_bytes = rss_bytes();
-    out.peak_rss_bytes_per_particle = peak_rss_bytes().map(|b| b as f64 / o.n as f64);
+    out.peak_rss_bytes_per_particle = peak_rss_bytes().map(|b| b as f64 / o.setup.n as f64);
     Ok(out)
 }
 
@@ -400,12 +398,12 @@ fn bench_ed<const D: usize>(
     let mut tenths: Vec<Vec<f64>> = Vec::new();
     let mut last_engine: Option<EdEngine<D>> = None;
     let mut heap_per_particle = 0.0;
-    for r in 0..o.repeats {
+    for r in 0..o.setup.repeats {
         // One engine at a time.
         drop(last_engine.take());
-        let s = if r + 1 == o.repeats { state.take() } else { state.clone() };
+        let s = if r + 1 == o.setup.repeats { state.take() } else { state.clone() };
         let mut ed = EdEngine::from_state(s.expect("the state until the last repeat"), config)?;
-        heap_per_particle = ed.heap_bytes() as f64 / o.n as f64;
+        heap_per_particle = ed.heap_bytes() as f64 / o.setup.n as f64;
         let r = match o.tau {
             None => {
                 let c = scene.collisions_total(scene.stop.collisions.expect("collision stop"));
@@ -491,7 +489,7 @@ fn bench_md<const D: usize>(
     // Warm-up: both codes start from the melted state (the lattice start
     // has no contacts at all, a gas has some).
     let mut warm = MdEngine::new(state, config)?;
-    let warm_collisions = (MD_WARMUP_COLLISIONS_PER_PARTICLE * o.n as f64 / 2.0).ceil() as u64;
+    let warm_collisions = (MD_WARMUP_COLLISIONS_PER_PARTICLE * o.setup.n as f64 / 2.0).ceil() as u64;
     warm.advance(Target::Collisions(warm_collisions))?;
     let start = warm.state();
     scene.stop.time = Some(start.time + steps as f64 * config.dt);
@@ -503,13 +501,13 @@ fn bench_md<const D: usize>(
     let mut ours = Vec::new();
     let mut theirs = Vec::new();
     let mut last = None;
-    for k in 0..o.repeats {
+    for k in 0..o.setup.repeats {
         let mut md = MdEngine::new(&start, config)?;
         let r = timed(|| {
             for _ in 0..steps {
                 md.step()?;
             }
-            Ok((md.steps() * o.n as u64) as f64)
+            Ok((md.steps() * o.setup.n as u64) as f64)
         })?;
         ours.push(r);
         last = Some(md);
@@ -595,26 +593,27 @@ fn reference_run<const D: usize>(
 
 /// The human-readable line of a bench result.
 pub fn describe(v: &BenchResult) -> String {
+    let g = &v.setup;
     let head = format!(
         "{} {}D N = {} nu = {} r = {} tau_c0 = {} threads = {}",
         v.engine,
-        v.dim,
-        v.n,
-        json!(v.nu),
-        json!(v.restitution),
+        g.dim,
+        g.n,
+        json!(g.nu),
+        json!(g.restitution),
         json!(v.tau_c0),
-        v.threads
+        g.threads
     );
     let mut s = match (&v.ed, &v.md) {
         (Some(ed), _) => format!(
             "{head}: {:.4e} collisions per CPU second ({} collisions, {:.2} s CPU, median of {})",
-            ed.collisions_per_cpu_s, ed.collisions, v.cpu_s, v.repeats
+            ed.collisions_per_cpu_s, ed.collisions, v.cpu_s, g.repeats
         ),
         (None, md) => {
             let md = md.clone().unwrap_or_default();
             format!(
                 "{head}: {:.4e} atom-steps per second ({:.4e} per CPU second; {} steps in {:.2} s, median of {})",
-                md.atom_steps_per_s, md.atom_steps_per_cpu_s, md.steps, v.wall_s, v.repeats
+                md.atom_steps_per_s, md.atom_steps_per_cpu_s, md.steps, v.wall_s, g.repeats
             )
         }
     };
