@@ -6,7 +6,7 @@
 
 use super::data::RunData;
 use super::html::Section;
-use super::plot::{render, Figure, Panel, Series, Shape, GREY, PALETTE};
+use super::plot::{render, render_section, Figure, Panel, Series, Shape, GREY, PALETTE};
 use anyhow::Context;
 use hardsoft_checks::theory::haff_energy;
 use hardsoft_series::stats::{interval, line_fit, Interval};
@@ -253,11 +253,11 @@ fn fig1_section(set: &[Run], plots: &Path) -> anyhow::Result<Section> {
         grid.iter().map(|&t| (t, 1.0 / (1.0 + t))).collect(),
     ));
     e_panel.legend_upper_left = false;
-    let stem = "growth-fig1";
-    render(&Figure::new("Fig. 1: energy and collision frequency, 2D", vec![e_panel, f_panel]), plots, stem)?;
-    let mut s = Section::new("Cluster growth: energy and collision frequency (Fig. 1)");
-    s.figure(
-        stem,
+    render_section(
+        &Figure::new("Fig. 1: energy and collision frequency, 2D", vec![e_panel, f_panel]),
+        plots,
+        "growth-fig1",
+        "Cluster growth: energy and collision frequency (Fig. 1)",
         format!(
             "E(τ) (top) with Eq. (4) and a τ^−1 line, and the collision frequency per particle in units of 1/t_E(0) \
          (bottom) with Eq. (6) in the homogeneous cooling state, for each restitution (one run each, 2D, \
@@ -265,8 +265,7 @@ fn fig1_section(set: &[Run], plots: &Path) -> anyhow::Result<Section> {
             distinct(set, |r| r.data.scene.particles as f64),
             distinct(set, |r| r.data.scene.volume_fraction),
         ),
-    );
-    Ok(s)
+    )
 }
 
 /// Fig. 4: M_1 and m_x against τ.
@@ -291,19 +290,18 @@ fn fig4_section(set: &[Run], plots: &Path) -> anyhow::Result<Section> {
     mx.y_range = Some((0.0, 1.0));
     mx.legend_upper_left = true;
     m1.legend_upper_left = true;
-    let stem = "growth-fig4";
-    render(&Figure::new("Fig. 4: cluster growth, 2D", vec![m1, mx]), plots, stem)?;
     let gap = set[0].data.scene.observe.cluster_gap();
-    let mut s = Section::new("Cluster growth: cluster moments (Fig. 4)");
-    s.figure(
-        stem,
+    render_section(
+        &Figure::new("Fig. 4: cluster growth, 2D", vec![m1, mx]),
+        plots,
+        "growth-fig4",
+        "Cluster growth: cluster moments (Fig. 4)",
         format!(
             "First moment M_1 of the cluster-size distribution (top) and the fraction m_x of particles in the \
              largest cluster (bottom); two particles share a cluster when their surfaces are closer than {gap} σ \
              (Sec. 3.3), periodic images included."
         ),
-    );
-    Ok(s)
+    )
 }
 
 /// The three regimes measured per restitution, with the verdicts against the paper.

@@ -323,6 +323,13 @@ struct Where<'a> {
     theory: &'a Theory,
 }
 
+impl Where<'_> {
+    /// Draws `fig` as `<stem>-<what>` and opens the section `<prefix><title>` with it.
+    fn section(&self, what: &str, fig: &Figure, title: &str, caption: &str) -> anyhow::Result<Section> {
+        plot::render_section(fig, self.plots, &(self.stem)(what), format!("{}{title}", self.prefix), caption)
+    }
+}
+
 fn scene_sections(
     run: &RunData,
     prefix: &str,
@@ -377,7 +384,7 @@ fn scene_sections(
     }
     let theory = Theory::new(tau_max(run));
     let at = Where { prefix, plots, stem, theory: &theory };
-    out.push(energy_section(run, prefix, plots, stem, &theory)?);
+    out.push(energy_section(run, &at)?);
     let ed_tc: Vec<&CaseData> = run.cases.iter().filter(|c| c.ed_tau_c0 > 0.0 && c.engine("ed").is_some()).collect();
     if scene.dim == 3 && !ed_tc.is_empty() {
         out.push(left_section(run, &ed_tc, &at, findings)?);
@@ -387,18 +394,13 @@ fn scene_sections(
         out.push(right_section(run, &multi, &at, findings)?);
     }
     if run.cases.iter().flat_map(|c| &c.engines).any(|e| e.fc.iter().any(|x| x.is_finite())) {
-        out.push(fc_section(run, prefix, plots, stem)?);
+        out.push(fc_section(run, &at)?);
     }
     Ok(out)
 }
 
-fn energy_section(
-    run: &RunData,
-    prefix: &str,
-    plots: &Path,
-    stem: &dyn Fn(&str) -> String,
-    theory: &Theory,
-) -> anyhow::Result<Section> {
+fn energy_section(run: &RunData, at: &Where) -> anyhow::Result<Section> {
+    let theory = at.theory;
     let dim = run.scene.dim;
     let (lo, hi) = (tau_lo(run), tau_max(run));
     let mut main = Panel::new("τ", "E = K/K(0)", true, true);
@@ -443,16 +445,14 @@ fn energy_section(
             }
         }
     }
-    let name = stem("energy");
-    plot::render(&Figure::new(format!("{}: E against τ", run.name), vec![main, res]), plots, &name)?;
-    let mut s = Section::new(format!("{prefix}energy against Haff's law"));
-    s.figure(
-        name,
+    at.section(
+        "energy",
+        &Figure::new(format!("{}: E against τ", run.name), vec![main, res]),
+        "energy against Haff's law",
         "Kinetic energy E against the scaled time τ (log–log). Grey: Haff's law E_τ = (1+τ)⁻² (Eq. 4); coloured lines: \
          the third-order J solution (Eq. 7–8) at each τ_c(0). Below: E relative to its theory (J where τ_c(0) > 0 \
          in 3D, Haff otherwise) minus 1.",
-    );
-    Ok(s)
+    )
 }
 
 /// The two panels of Fig. 2: E/E_τ with Haff's line, and below it the
@@ -468,13 +468,11 @@ fn ratio_panels(lo: f64, hi: f64, residual: &str) -> (Panel, Panel) {
     (main, res)
 }
 
-/// Draws a Fig. 2 panel pair as `<stem>-<what>` and returns that name.
-fn render_ratio(at: &Where, what: &str, title: String, mut main: Panel, res: Panel) -> anyhow::Result<String> {
+/// A Fig. 2 panel pair as one figure.
+fn ratio_figure(title: String, mut main: Panel, res: Panel) -> Figure {
     // A strong effect (τ_c(0) ≈ 1 peaks near 8) would flatten the rest on a linear axis.
     main.y_log = ratio_span(&main) > 2.5;
-    let name = (at.stem)(what);
-    plot::render(&Figure::new(title, vec![main, res]), at.plots, &name)?;
-    Ok(name)
+    Figure::new(title, vec![main, res])
 }
 
 fn left_section(run: &RunData, cases: &[&CaseData], at: &Where, findings: &mut Vec<String>) -> anyhow::Result<Section> {
@@ -522,20 +520,14 @@ fn left_section(run: &RunData, cases: &[&CaseData], at: &Where, findings: &mut V
         ]);
         worst_text.push(format!("{:+.1} % (τ_c(0) = {})", 100.0 * d3.value, fmt_tc(c.ed_tau_c0)));
     }
-    let name = render_ratio(
-        at,
+    let mut s = at.section(
         "ratio-j",
-        format!("{}: E/E_τ against τ, ED and the J equation (Fig. 2 left)", run.name),
-        main,
-        res,
-    )?;
-    let mut s = Section::new(format!("{prefix}E/E_τ for several τ_c(0) against the J equation (Fig. 2 left)"));
-    s.figure(
-        name,
+        &ratio_figure(format!("{}: E/E_τ against τ, ED and the J equation (Fig. 2 left)", run.name), main, res),
+        "E/E_τ for several τ_c(0) against the J equation (Fig. 2 left)",
         "E/E_τ against τ (log τ) for the ED with the TC model. Filled circles: simulation (replica mean, shaded: 95 % \
          interval); solid lines: third-order J solution, Eq. (7)–(8); dashed: the mean-field Ψ_LM. Below: E_ED/E_J − 1 \
          with its 95 % band.",
-    );
+    )?;
     s.table(
         &[
             "τ_c(0)",
@@ -643,20 +635,14 @@ fn right_section(
             ));
         }
     }
-    let name = render_ratio(
-        at,
+    let mut s = at.section(
         "engines",
-        format!("{}: E/E_τ of each engine at the same t_c (Fig. 2 right)", run.name),
-        main,
-        res,
-    )?;
-    let mut s = Section::new(format!("{prefix}engines at the same t_c (Fig. 2 right)"));
-    s.figure(
-        name,
+        &ratio_figure(format!("{}: E/E_τ of each engine at the same t_c (Fig. 2 right)", run.name), main, res),
+        "engines at the same t_c (Fig. 2 right)",
         "E/E_τ against τ (log τ) at the same contact time t_c. Filled circles: ED with the TC model; open circles: \
          hardsoft's soft-sphere MD; open triangles: LAMMPS; open squares: LIGGGHTS (when run). Shaded: 95 % interval \
          over replicas; lines: third-order J solution. Below: E/E_J − 1.",
-    );
+    )?;
     s.table(
         &["τ_c(0)", "engine", "peak E/E_τ (95 %)", "E/E_τ at the end", "largest E/E_J − 1", "fitted τ_c(0) of J"],
         rows,
@@ -671,7 +657,7 @@ fn right_section(
     Ok(s)
 }
 
-fn fc_section(run: &RunData, prefix: &str, plots: &Path, stem: &dyn Fn(&str) -> String) -> anyhow::Result<Section> {
+fn fc_section(run: &RunData, at: &Where) -> anyhow::Result<Section> {
     let te = run.scene.enskog_time0();
     let mut main = Panel::new("τ", "f_c t_E(0)", true, true);
     let mut res = Panel::new("τ", "f_c / (√E / t_E(0)) − 1", true, false);
@@ -700,16 +686,14 @@ fn fc_section(run: &RunData, prefix: &str, plots: &Path, stem: &dyn Fn(&str) -> 
             res.series.push(Series::markers("", color, r, shape, filled).unlabelled());
         }
     }
-    let name = stem("fc");
-    plot::render(&Figure::new(format!("{}: collision frequency against τ", run.name), vec![main, res]), plots, &name)?;
-    let mut s = Section::new(format!("{prefix}collision frequency against Eq. (6)"));
-    s.figure(
-        name,
+    at.section(
+        "fc",
+        &Figure::new(format!("{}: collision frequency against τ", run.name), vec![main, res]),
+        "collision frequency against Eq. (6)",
         "Collision frequency per particle f_c (ED: collisions; MD: contacts begun), in units of 1/t_E(0), against τ. \
          Grey: Haff's f_c = (1+τ)⁻¹/t_E(0); below: f_c against Eq. (6), f_c = √E/t_E(0), evaluated with the measured \
          E (mean of √E over each interval).",
-    );
-    Ok(s)
+    )
 }
 
 /// Per interval ending at row `k`: `(k, τ_mid, f_c t_E(0), f_c/(√E/t_E(0)) − 1)`.

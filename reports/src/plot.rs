@@ -4,6 +4,7 @@
 //! and SVG from the same drawing code; the font is DejaVu Sans, embedded in
 //! the binary, so no font package is needed.
 
+use crate::html::Section;
 use anyhow::{anyhow, Context};
 use plotters::coord::ranged1d::{KeyPointHint, KeyPointWeight, NoDefaultFormatting, Ranged, ValueFormatter};
 use plotters::coord::Shift;
@@ -326,6 +327,20 @@ impl Drawing for Figure {
 /// Writes `<dir>/<stem>.png` and `<dir>/<stem>.svg`.
 pub fn render(fig: &Figure, dir: &Path, stem: &str) -> anyhow::Result<()> {
     render_drawing(fig, dir, stem)
+}
+
+/// [`render`]s `fig` and opens a section titled `title` with it.
+pub fn render_section(
+    fig: &Figure,
+    dir: &Path,
+    stem: &str,
+    title: impl Into<String>,
+    caption: impl Into<String>,
+) -> anyhow::Result<Section> {
+    render(fig, dir, stem)?;
+    let mut s = Section::new(title);
+    s.figure(stem, caption);
+    Ok(s)
 }
 
 /// [`render`] for any [`Drawing`], with the embedded font registered.

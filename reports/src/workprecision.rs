@@ -316,22 +316,40 @@ pub fn sections(
     prefix: &str,
     findings: &mut Vec<String>,
 ) -> anyhow::Result<Vec<Section>> {
-    Ok(vec![
-        md_section(wp, s, plots, stem, prefix, findings)?,
-        ed_section(wp, s, plots, stem, prefix)?,
-        binary_section(wp, plots, stem, prefix)?,
-    ])
+    let d = Diagrams { wp, s, plots, stem, prefix };
+    Ok(vec![md_section(&d, findings)?, ed_section(&d)?, binary_section(&d)?])
+}
+
+/// The measurements and settings of the diagrams, and where they go.
+struct Diagrams<'a> {
+    wp: &'a WorkPrecision,
+    s: &'a Settings,
+    plots: &'a Path,
+    stem: &'a str,
+    /// Title prefix (the scene's name in a composite report).
+    prefix: &'a str,
+}
+
+impl Diagrams<'_> {
+    /// Draws `panel` as `<stem>-<what>` and opens the section
+    /// `<prefix>work against precision: <what_for>` with it.
+    fn section(
+        &self,
+        what: &str,
+        title: &str,
+        panel: Panel,
+        what_for: &str,
+        caption: impl Into<String>,
+    ) -> anyhow::Result<Section> {
+        let fig = Figure::new(title, vec![panel]);
+        let heading = format!("{}work against precision: {what_for}", self.prefix);
+        plot::render_section(&fig, self.plots, &format!("{}-{what}", self.stem), heading, caption)
+    }
 }
 
 /// MD against the reference and the theory.
-fn md_section(
-    wp: &WorkPrecision,
-    s: &Settings,
-    plots: &Path,
-    stem: &str,
-    prefix: &str,
-    findings: &mut Vec<String>,
-) -> anyhow::Result<Section> {
+fn md_section(d: &Diagrams, findings: &mut Vec<String>) -> anyhow::Result<Section> {
+    let (wp, s, prefix) = (d.wp, d.s, d.prefix);
     let mut panel = Panel::new("run time (s, one core, summed over replicas)", "relative error of E(τ)", true, true);
     let mut rows = Vec::new();
     let mut orders = Vec::new();
@@ -379,11 +397,11 @@ fn md_section(
             vec![(x0, f), (x1, f)],
         ));
     }
-    let name = format!("{stem}-md");
-    plot::render(&Figure::new("MD and LAMMPS: error of E(τ) against run time", vec![panel]), plots, &name)?;
-    let mut sec = Section::new(format!("{prefix}work against precision: MD step"));
-    sec.figure(
-        name,
+    let mut sec = d.section(
+        "md",
+        "MD and LAMMPS: error of E(τ) against run time",
+        panel,
+        "MD step",
         format!(
             "Relative error of E at τ = {} (3D, N = {}, ν = {}, r = {}, τ_c(0) = {}, {} replicas, paired from the \
              same initial states) against the engine's run time, one point per steps_per_contact ∈ {:?}. Filled: \
@@ -400,7 +418,7 @@ fn md_section(
             s.reference_steps_per_contact,
             wp.reference_wall_s
         ),
-    );
+    )?;
     sec.table(&["engine", "steps per contact", "run time s", "error vs reference (± SE)", "error vs J (± SE)"], rows);
     sec.para(
         "Against the J theory the error does not fall below the difference between soft-sphere multi-contacts and \
@@ -424,7 +442,8 @@ fn md_section(
 }
 
 /// ED statistics.
-fn ed_section(wp: &WorkPrecision, s: &Settings, plots: &Path, stem: &str, prefix: &str) -> anyhow::Result<Section> {
+fn ed_section(d: &Diagrams) -> anyhow::Result<Section> {
+    let (wp, s) = (d.wp, d.s);
     let mut panel =
         Panel::new("run time (s, one core, summed over replicas)", "relative standard error of E(τ)", true, true);
     panel.series.push(
@@ -447,18 +466,18 @@ fn ed_section(wp: &WorkPrecision, s: &Settings, plots: &Path, stem: &str, prefix
         )
         .joined(),
     );
-    let name = format!("{stem}-ed");
-    plot::render(&Figure::new("ED: statistical error against run time", vec![panel]), plots, &name)?;
-    let mut sec = Section::new(format!("{prefix}work against precision: ED statistics"));
-    sec.figure(
-        name,
+    let mut sec = d.section(
+        "ed",
+        "ED: statistical error against run time",
+        panel,
+        "ED statistics",
         format!(
             "Relative standard error of the replica mean of E at τ = {} (3D, ν = {}, r = {}, τ_c(0) = {}) against \
              the ED run time, one point per setting. A slope of −1/2 is the central-limit rate: error ∝ (work)^−1/2. \
              With few replicas the standard error itself is uncertain (2 replicas: one degree of freedom).",
             s.ed_tau, s.volume_fraction, s.restitution, s.ed_tau_c0
         ),
-    );
+    )?;
     let mut rows = Vec::new();
     for (what, pts) in [("N", &wp.ed_by_n), ("replicas", &wp.ed_by_replicas)] {
         for p in pts {
@@ -475,7 +494,8 @@ fn ed_section(wp: &WorkPrecision, s: &Settings, plots: &Path, stem: &str, prefix
 }
 
 /// Binary collision.
-fn binary_section(wp: &WorkPrecision, plots: &Path, stem: &str, prefix: &str) -> anyhow::Result<Section> {
+fn binary_section(d: &Diagrams) -> anyhow::Result<Section> {
+    let wp = d.wp;
     let mut panel = Panel::new("step dt / t_c", "relative error", true, true);
     panel.legend_lower_right = true;
     let mut rows = Vec::new();
@@ -502,16 +522,16 @@ fn binary_section(wp: &WorkPrecision, plots: &Path, stem: &str, prefix: &str) ->
             ]);
         }
     }
-    let name = format!("{stem}-binary");
-    plot::render(&Figure::new("Binary collision: restitution error against the step", vec![panel]), plots, &name)?;
-    let mut sec = Section::new(format!("{prefix}work against precision: binary collision"));
-    sec.figure(
-        name,
+    let mut sec = d.section(
+        "binary",
+        "Binary collision: restitution error against the step",
+        panel,
+        "binary collision",
         "Head-on binary collision of the soft spheres through the MD engine's own integrator, over 32 contact \
          phases (peak overlap ≈ 1 % of σ), against the step in units of t_c. Filled: worst restitution error over \
          phases; open: error of the mean dissipation 1 − r², the quantity that sets the cooling rate (at r = 0.99 \
          a restitution error δr changes it by about 100 δr). The run time of one collision is negligible.",
-    );
+    )?;
     sec.table(&["r", "steps per contact", "worst |r_eff/r − 1|", "|(1−r_eff²)/(1−r²) − 1|"], rows);
     Ok(sec)
 }
