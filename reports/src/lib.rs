@@ -208,6 +208,26 @@ fn engine_marker(e: &str) -> (Shape, bool) {
     }
 }
 
+/// `<engine> τc(0)=<tc>`: the legend of an engine's points.
+fn engine_tc_label(engine: &str, tc: f64) -> String {
+    format!("{} τc(0)={}", engine_label(engine), fmt_tc(tc))
+}
+
+/// An engine's points in its marker and the case's colour: `pts` on the
+/// main panel as `label`, `residual` unlabelled on the panel below.
+fn engine_points(
+    panels: (&mut Panel, &mut Panel),
+    engine: &str,
+    color: RGBColor,
+    label: String,
+    pts: Curve,
+    residual: Curve,
+) {
+    let (shape, filled) = engine_marker(engine);
+    panels.0.series.push(Series::markers(label, color, pts, shape, filled));
+    panels.1.series.push(Series::markers("", color, residual, shape, filled).unlabelled());
+}
+
 fn case_color(k: usize) -> RGBColor {
     PALETTE[k % PALETTE.len()]
 }
@@ -418,24 +438,13 @@ fn energy_section(run: &RunData, at: &Where) -> anyhow::Result<Section> {
         let color = case_color(ci);
         for e in &c.engines {
             let tc = engine_tau_c0(c, &e.engine);
-            let (shape, filled) = engine_marker(&e.engine);
-            let label = if tc > 0.0 {
-                format!("{} τc(0)={}", engine_label(&e.engine), fmt_tc(tc))
-            } else {
-                engine_label(&e.engine).to_string()
-            };
-            main.series.push(Series::markers(
-                label,
-                color,
-                e.rows().map(|k| (e.tau[k], e.e[k])).collect(),
-                shape,
-                filled,
-            ));
+            let label = if tc > 0.0 { engine_tc_label(&e.engine, tc) } else { engine_label(&e.engine).to_string() };
             let r: Vec<(f64, f64)> = e
                 .rows()
                 .map(|k| Ok((e.tau[k], e.e[k] / theory.energy(dim, tc, e.tau[k])? - 1.0)))
                 .collect::<anyhow::Result<_>>()?;
-            res.series.push(Series::markers("", color, r, shape, filled).unlabelled());
+            let pts = e.rows().map(|k| (e.tau[k], e.e[k])).collect();
+            engine_points((&mut main, &mut res), &e.engine, color, label, pts, r);
             if dim == 3 && tc > 0.0 && !drawn_j.contains(&tc.to_bits()) {
                 drawn_j.push(tc.to_bits());
                 let j = theory.j(tc, Psi::ThirdOrder)?;
@@ -570,23 +579,14 @@ fn right_section(
         let mut fits = Vec::new();
         for e in &c.engines {
             let tc = engine_tau_c0(c, &e.engine);
-            let (shape, filled) = engine_marker(&e.engine);
             let (pts, band) = ratio_points(e, haff_energy);
             if let Some(b) = &band {
                 main.series.push(Series::band(color, b));
             }
-            main.series.push(Series::markers(
-                format!("{} τc(0)={}", engine_label(&e.engine), fmt_tc(tc)),
-                color,
-                pts,
-                shape,
-                filled,
-            ));
             let th = |t: f64| theory.energy(3, tc, t).unwrap_or(f64::NAN);
             let (rp, _) = ratio_points(e, th);
-            res.series.push(
-                Series::markers("", color, rp.iter().map(|&(t, q)| (t, q - 1.0)).collect(), shape, filled).unlabelled(),
-            );
+            let residual = rp.iter().map(|&(t, q)| (t, q - 1.0)).collect();
+            engine_points((&mut main, &mut res), &e.engine, color, engine_tc_label(&e.engine, tc), pts, residual);
             let (pt, pq, pse) = peak(e);
             let (lt, lq) = last_ratio(e);
             let fit = if tc > 0.0 && run.scene.dim == 3 { effective_tau_c0(e, tc / 20.0, tc * 3.0) } else { None };
@@ -672,18 +672,9 @@ fn fc_section(run: &RunData, at: &Where) -> anyhow::Result<Section> {
     res.series.push(Series::line("0", GREY, vec![(lo, 0.0), (hi, 0.0)]).unlabelled());
     for (ci, c) in run.cases.iter().enumerate() {
         for e in c.engines.iter().filter(|e| e.fc.iter().any(|x| x.is_finite())) {
-            let (shape, filled) = engine_marker(&e.engine);
-            let color = case_color(ci);
             let (pts, r) = fc_points(e, te);
-            let tc = engine_tau_c0(c, &e.engine);
-            main.series.push(Series::markers(
-                format!("{} τc(0)={}", engine_label(&e.engine), fmt_tc(tc)),
-                color,
-                pts,
-                shape,
-                filled,
-            ));
-            res.series.push(Series::markers("", color, r, shape, filled).unlabelled());
+            let label = engine_tc_label(&e.engine, engine_tau_c0(c, &e.engine));
+            engine_points((&mut main, &mut res), &e.engine, case_color(ci), label, pts, r);
         }
     }
     at.section(
