@@ -9,19 +9,17 @@
 //! acts as a SIGINT at the k-th check, `HARDSOFT_ABORT_AFTER_CHECKPOINTS`
 //! aborts the process after the k-th checkpoint file.
 
+mod common;
+
+use common::{hardsoft_with, text};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// ED and MD from shared states, two replicas, a two-case sweep.
-const BOTH: &str = r#"
-dim = 3
-particles = 400
-volume_fraction = 0.25
-restitution = 0.9
-seed = 11
-engines = ["ed", "md"]
+fn both() -> String {
+    let rest = r#"engines = ["ed", "md"]
 replicas = 2
 [init]
 thermalize_collisions = 20
@@ -35,40 +33,12 @@ steps_per_contact = 20
 [output]
 samples = 40
 "#;
-
-/// 2D clusters and snapshots (xyz and PNG).
-const CLUSTERS: &str = r#"
-dim = 2
-particles = 2500
-volume_fraction = 0.25
-restitution = 0.8
-seed = 3
-engines = ["ed"]
-[init]
-thermalize_collisions = 20
-[stop]
-tau = 20.0
-[ed]
-tau_c0 = 0.01
-[observe]
-clusters = true
-[output]
-samples = 60
-snapshots = [1, 10, 20]
-snapshot_zoom = [0.5, 0.0, 0.5]
-"#;
-
-fn hardsoft(dir: &Path, args: &[&str], env: &[(&str, String)]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_hardsoft"));
-    c.current_dir(dir).args(args);
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    c.output().expect("program starts")
+    common::scene(3, 400, 0.25, 0.9, 11, rest)
 }
 
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+/// 2D clusters and snapshots (xyz and PNG).
+fn clusters() -> String {
+    common::clusters_2d(2500, 3, 20.0, "[1, 10, 20]")
 }
 
 /// A folder with the scene file, in which runs go to `run/`.
@@ -79,11 +49,11 @@ fn workspace(scene: &str) -> tempfile::TempDir {
 }
 
 fn start(dir: &Path, env: &[(&str, String)]) -> Output {
-    hardsoft(dir, &["run", "scene.toml", "--out", "run", "--quiet"], env)
+    hardsoft_with(dir, &["run", "scene.toml", "--out", "run", "--quiet"], env)
 }
 
 fn resume(dir: &Path, env: &[(&str, String)]) -> Output {
-    hardsoft(dir, &["run", "--resume", "run", "--quiet"], env)
+    hardsoft_with(dir, &["run", "--resume", "run", "--quiet"], env)
 }
 
 fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
@@ -174,18 +144,18 @@ fn stop_anywhere(scene: &str, in_engine: usize) {
 
 #[test]
 fn ed_and_md_stopped_anywhere_resume_to_the_same_files() {
-    stop_anywhere(BOTH, 5);
+    stop_anywhere(&both(), 5);
 }
 
 #[test]
 fn clusters_and_snapshots_stopped_anywhere_resume_to_the_same_files() {
-    stop_anywhere(CLUSTERS, 3);
+    stop_anywhere(&clusters(), 3);
 }
 
 #[test]
 fn a_run_stopped_again_and_again_still_resumes_to_the_same_files() {
-    let full = reference(BOTH);
-    let dir = workspace(BOTH);
+    let full = reference(&both());
+    let dir = workspace(&both());
     // The first process stops after its two thermalizations (100 checks
     // each), every later one after 40 checks, so each makes some progress.
     let mut o = start(dir.path(), &[("HARDSOFT_STOP_AFTER_POLLS", "250".to_string())]);
@@ -204,7 +174,7 @@ fn a_run_stopped_again_and_again_still_resumes_to_the_same_files() {
 fn a_crash_right_after_any_periodic_checkpoint_resumes_to_the_same_files() {
     // A checkpoint at every check (0.6 ms interval), then a crash after the
     // k-th file, as `kill -9` or a power cut would leave it.
-    let scene = BOTH.replace("samples = 40", "samples = 40\ncheckpoint_minutes = 1e-5");
+    let scene = both().replace("samples = 40", "samples = 40\ncheckpoint_minutes = 1e-5");
     let full = reference(&scene);
     let mut k = 1u64;
     let mut crashed = 0;
@@ -227,7 +197,7 @@ fn a_crash_right_after_any_periodic_checkpoint_resumes_to_the_same_files() {
 #[test]
 fn sigterm_writes_a_checkpoint_and_the_run_resumes_to_the_same_files() {
     // Long enough to be caught inside the ED run.
-    let scene = CLUSTERS.replace("tau = 20.0", "tau = 200.0").replace("particles = 2500", "particles = 4900");
+    let scene = common::clusters_2d(4900, 3, 200.0, "[1, 10, 20]");
     let full = reference(&scene);
     let dir = workspace(&scene);
     let child = Command::new(env!("CARGO_BIN_EXE_hardsoft"))
@@ -281,7 +251,7 @@ fn engine_snapshot(dir: &Path) -> Option<PathBuf> {
 #[test]
 fn a_damaged_checkpoint_is_refused_and_left_in_place() {
     for damage in ["truncate", "flip"] {
-        let dir = stopped_in_engine(CLUSTERS);
+        let dir = stopped_in_engine(&clusters());
         let snap = engine_snapshot(dir.path()).unwrap();
         let mut bytes = std::fs::read(&snap).unwrap();
         match damage {
@@ -304,7 +274,7 @@ fn a_damaged_checkpoint_is_refused_and_left_in_place() {
 
 #[test]
 fn a_changed_initial_state_file_is_refused_on_resume() {
-    let dir = stopped_in_engine(CLUSTERS);
+    let dir = stopped_in_engine(&clusters());
     let state = dir.path().join("run/initial_state.txt");
     let mut text_state = std::fs::read_to_string(&state).unwrap();
     text_state.push('\n');
@@ -316,7 +286,7 @@ fn a_changed_initial_state_file_is_refused_on_resume() {
 
 #[test]
 fn resume_and_restart_say_what_the_folder_holds() {
-    let dir = stopped_in_engine(CLUSTERS);
+    let dir = stopped_in_engine(&clusters());
     // Starting over into the interrupted run's folder needs --force.
     let o = start(dir.path(), &[]);
     assert!(!o.status.success());
@@ -334,8 +304,8 @@ fn resume_and_restart_say_what_the_folder_holds() {
     assert!(!none.status.success());
     assert!(text(&none).contains("holds no checkpoint"), "{}", text(&none));
     // --force starts over, and the provenance keeps the first command.
-    let dir = stopped_in_engine(CLUSTERS);
-    let o = hardsoft(dir.path(), &["run", "scene.toml", "--out", "run", "--quiet", "--force"], &[]);
+    let dir = stopped_in_engine(&clusters());
+    let o = common::hardsoft(dir.path(), &["run", "scene.toml", "--out", "run", "--quiet", "--force"]);
     assert!(o.status.success(), "{}", text(&o));
     let p: Value = serde_json::from_slice(&std::fs::read(dir.path().join("run/provenance.json")).unwrap()).unwrap();
     assert!(p.get("resumed_with").is_none());

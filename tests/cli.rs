@@ -1,18 +1,12 @@
 //! End-to-end tests of the `hardsoft` program.
-use std::path::Path;
+mod common;
+
+use common::hardsoft;
 use std::process::Command;
 
-fn hardsoft(dir: &Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hardsoft")).current_dir(dir).args(args).output().expect("program starts")
-}
-
-const SMALL: &str = r#"
-dim = 3
-particles = 300
-volume_fraction = 0.25
-restitution = 0.9
-seed = 4
-[init]
+/// 3D, N = 300, ED to τ = 2.
+fn small() -> String {
+    let rest = r#"[init]
 thermalize_collisions = 20
 [stop]
 tau = 2.0
@@ -21,6 +15,8 @@ tau_c0 = 0.1
 [output]
 samples = 30
 "#;
+    common::scene(3, 300, 0.25, 0.9, 4, rest)
+}
 
 #[test]
 fn builtin_3d_scene_runs_from_an_empty_folder() {
@@ -65,7 +61,7 @@ fn hardsoft_sha(bytes: &[u8]) -> String {
 #[test]
 fn same_scene_and_seed_give_byte_identical_series_and_state_files_restart_it() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    std::fs::write(dir.path().join("small.toml"), small()).unwrap();
     for out in ["a", "b"] {
         let o = hardsoft(dir.path(), &["run", "small.toml", "--out", out, "--quiet"]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -91,7 +87,7 @@ fn same_scene_and_seed_give_byte_identical_series_and_state_files_restart_it() {
 #[test]
 fn bad_scene_file_names_the_field() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("bad.toml"), SMALL.replace("restitution = 0.9", "restitution = 1.5")).unwrap();
+    std::fs::write(dir.path().join("bad.toml"), small().replace("restitution = 0.9", "restitution = 1.5")).unwrap();
     let o = hardsoft(dir.path(), &["run", "bad.toml", "--quiet"]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
@@ -121,7 +117,7 @@ fn help_documents_every_subcommand_and_option() {
 #[test]
 fn ed_and_md_run_from_one_initial_state() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = SMALL
+    let scene = small()
         .replace("[ed]", "engines = [\"ed\", \"md\"]\n[md]\ntau_c0 = 0.01\n[ed]")
         .replace("tau = 2.0", "tau = 0.3");
     // engines must come before the first table: put it at the top.
@@ -151,15 +147,11 @@ fn ed_and_md_run_from_one_initial_state() {
 #[test]
 fn sweep_with_replicas_writes_cases_index_and_intervals_whatever_the_threads() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = format!("replicas = 4\n{}", SMALL.replace("tau_c0 = 0.1", "tau_c0 = [0.1, 0.3, 1.0]"));
+    let scene = format!("replicas = 4\n{}", small().replace("tau_c0 = 0.1", "tau_c0 = [0.1, 0.3, 1.0]"));
     std::fs::write(dir.path().join("sweep.toml"), scene).unwrap();
     for (out, threads) in [("one", "1"), ("two", "2")] {
-        let o = Command::new(env!("CARGO_BIN_EXE_hardsoft"))
-            .current_dir(dir.path())
-            .env("RAYON_NUM_THREADS", threads)
-            .args(["run", "sweep.toml", "--out", out, "--quiet"])
-            .output()
-            .unwrap();
+        let env = [("RAYON_NUM_THREADS", threads.to_string())];
+        let o = common::hardsoft_with(dir.path(), &["run", "sweep.toml", "--out", out, "--quiet"], &env);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     let root = dir.path().join("one");

@@ -5,12 +5,11 @@
 //! The Chromium check needs Debian's `chromium` (`.ci/test` installs it and
 //! sets `HARDSOFT_REQUIRE_CHROMIUM=1`, which turns the skip into a failure).
 
+mod common;
+
+use common::{clusters_2d, hardsoft};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn hardsoft(dir: &Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hardsoft")).current_dir(dir).args(args).output().expect("program starts")
-}
 
 /// 3D, N = 300, two contact times, ED and MD, 2 replicas, to τ = 1: a few
 /// seconds; enough for every section except LAMMPS.
@@ -191,35 +190,12 @@ fn report_of_an_unknown_scene_or_an_empty_folder_says_what_is_wrong() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
-/// 2D, strongly dissipative: leaves the HCS early and forms clusters.
-const CLUSTERS: &str = r#"
-dim = 2
-particles = 2500
-volume_fraction = 0.25
-restitution = 0.8
-seed = 2
-engines = ["ed"]
-[init]
-thermalize_collisions = 20
-[stop]
-tau = 50.0
-[ed]
-tau_c0 = 0.01
-[observe]
-clusters = true
-[output]
-samples = 60
-snapshots = [1, 50]
-snapshot_zoom = [0.5, 0.0, 0.5]
-"#;
-
 /// A replicated cluster run gets the saturation section: every replica's
 /// exponents over the last decade, and their mean against the paper's laws.
 #[test]
 fn replicated_cluster_runs_are_measured_replica_by_replica() {
     let dir = tempfile::tempdir().unwrap();
-    let scene =
-        CLUSTERS.replace("seed = 2\n", "seed = 2\nreplicas = 4\n").replace("particles = 2500", "particles = 900");
+    let scene = format!("replicas = 4\n{}", clusters_2d(900, 2, 50.0, "[1, 50]"));
     std::fs::write(dir.path().join("sat.toml"), scene).unwrap();
     let run = hardsoft(dir.path(), &["run", "sat.toml", "--out", "run", "--quiet"]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
@@ -240,7 +216,7 @@ fn replicated_cluster_runs_are_measured_replica_by_replica() {
 #[test]
 fn cluster_growth_report_has_figs_1_3_4_5_and_the_regime_table() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("clusters.toml"), CLUSTERS).unwrap();
+    std::fs::write(dir.path().join("clusters.toml"), clusters_2d(2500, 2, 50.0, "[1, 50]")).unwrap();
     let run = hardsoft(dir.path(), &["run", "clusters.toml", "--out", "run", "--quiet"]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let out = hardsoft(dir.path(), &["report", "run", "--quiet"]);
@@ -275,12 +251,8 @@ fn cluster_growth_report_has_figs_1_3_4_5_and_the_regime_table() {
 fn stress_report_has_the_stability_matrix_table_and_heat_map() {
     let dir = tempfile::tempdir().unwrap();
     // Steps per contact across the stability limit: refusals and passes.
-    let v = Command::new(env!("CARGO_BIN_EXE_hardsoft"))
-        .current_dir(dir.path())
-        .args(["validate", "--suite", "stress", "--out", "st"])
-        .env("HARDSOFT_STRESS_FILTER", "md-steps-per-contact")
-        .output()
-        .unwrap();
+    let env = [("HARDSOFT_STRESS_FILTER", "md-steps-per-contact".to_string())];
+    let v = common::hardsoft_with(dir.path(), &["validate", "--suite", "stress", "--out", "st"], &env);
     assert!(v.status.success(), "{}", String::from_utf8_lossy(&v.stderr));
     let out = hardsoft(dir.path(), &["report", "st", "--quiet"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
