@@ -35,6 +35,15 @@ steps_per_contact = 20
 samples = 20
 "#;
 
+/// `dir/<file>`, which must hold every one of `texts`.
+fn page_with(dir: &Path, file: &str, texts: &[&str]) -> String {
+    let page = std::fs::read_to_string(dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+    for s in texts {
+        assert!(page.contains(s), "`{s}` missing from {file}");
+    }
+    page
+}
+
 /// Every value of `attr="…"` in the page.
 fn attribute_values(html: &str, attr: &str) -> Vec<String> {
     let key = format!("{attr}=\"");
@@ -87,11 +96,8 @@ fn report_of_a_small_run_has_every_image_and_renders_in_chromium() {
     );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let rep = dir.path().join("rep");
-    let html = std::fs::read_to_string(rep.join("report.html")).unwrap();
-    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
-
     // Sections the data supports are there, and the quick notice.
-    for s in [
+    let sections = [
         "energy against Haff",
         "Fig. 2 left",
         "Fig. 2 right",
@@ -102,10 +108,9 @@ fn report_of_a_small_run_has_every_image_and_renders_in_chromium() {
         "Checks run for this report",
         "provenance",
         "Quick report",
-    ] {
-        assert!(html.contains(s), "section `{s}` missing from report.html");
-        assert!(md.contains(s), "section `{s}` missing from report.md");
-    }
+    ];
+    let html = page_with(&rep, "report.html", &sections);
+    let md = page_with(&rep, "report.md", &sections);
     // The checks table has a verdict per check.
     assert!(html.contains("<td>PASS</td>") || html.contains("<td>FAIL</td>"));
 
@@ -201,10 +206,8 @@ fn replicated_cluster_runs_are_measured_replica_by_replica() {
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let out = hardsoft(dir.path(), &["report", "run", "--quiet"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let html = std::fs::read_to_string(dir.path().join("run/report.html")).unwrap();
-    for s in ["Saturation regime over replicas (run)", "E exponent", "f_c exponent", "the paper's -2"] {
-        assert!(html.contains(s), "`{s}` missing from report.html");
-    }
+    let texts = ["Saturation regime over replicas (run)", "E exponent", "f_c exponent", "the paper's -2"];
+    let html = page_with(&dir.path().join("run"), "report.html", &texts);
     // One row per replica, numbered 0 … 3.
     for k in 0..4 {
         assert!(html.contains(&format!("<tr><td>{k}</td><td>-")), "no row for replica {k}");
@@ -222,17 +225,18 @@ fn cluster_growth_report_has_figs_1_3_4_5_and_the_regime_table() {
     let out = hardsoft(dir.path(), &["report", "run", "--quiet"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let rep = dir.path().join("run");
-    let html = std::fs::read_to_string(rep.join("report.html")).unwrap();
-    for s in [
-        "Cluster growth: energy and collision frequency (Fig. 1)",
-        "Cluster growth: cluster moments (Fig. 4)",
-        "Cluster growth: the three regimes measured",
-        "Cluster growth: snapshots (Figs. 3, 5)",
-        "cluster-growth exponent",
-        "m_x plateau",
-    ] {
-        assert!(html.contains(s), "`{s}` missing from report.html");
-    }
+    let html = page_with(
+        &rep,
+        "report.html",
+        &[
+            "Cluster growth: energy and collision frequency (Fig. 1)",
+            "Cluster growth: cluster moments (Fig. 4)",
+            "Cluster growth: the three regimes measured",
+            "Cluster growth: snapshots (Figs. 3, 5)",
+            "cluster-growth exponent",
+            "m_x plateau",
+        ],
+    );
     // The regime table has the run's row: r, and the τ at which it left the HCS.
     assert!(html.contains("<tr><td>0.8</td><td>"), "no regime row for r = 0.8");
     let images = attribute_values(&html, "src");
