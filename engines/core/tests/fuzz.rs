@@ -14,24 +14,23 @@ fn config() -> ProptestConfig {
     ProptestConfig { cases: CASES, failure_persistence: None, ..ProptestConfig::default() }
 }
 
+/// One of `values`, as a string; with the weight of one arm per value
+/// among the arms of a `prop_oneof!`.
+fn one_of(values: &[&'static str]) -> (u32, impl Strategy<Value = String>) {
+    (values.len() as u32, prop::sample::select(values.to_vec()).prop_map(str::to_string))
+}
+
 /// Scene keys with values from a grammar that mixes valid, out-of-range,
 /// wrongly typed and non-finite entries, so that most inputs get past the
 /// TOML syntax and reach the validation.
 fn scene_text() -> impl Strategy<Value = String> {
+    let (weight, fixed) =
+        one_of(&["0", "-1", "1e308", "nan", "inf", "-inf", "\"text\"", "[0.1, 0.3]", "[]", "18446744073709551615"]);
     let number = prop_oneof![
-        Just("0".to_string()),
-        Just("-1".to_string()),
-        Just("1e308".to_string()),
-        Just("nan".to_string()),
-        Just("inf".to_string()),
-        Just("-inf".to_string()),
-        Just("\"text\"".to_string()),
-        Just("[0.1, 0.3]".to_string()),
-        Just("[]".to_string()),
-        Just("18446744073709551615".to_string()),
-        (-1e3f64..1e3).prop_map(|x| format!("{x:?}")),
-        (0.0f64..1.0).prop_map(|x| format!("{x:?}")),
-        (0u64..100_000).prop_map(|n| n.to_string()),
+        weight => fixed,
+        1 => (-1e3f64..1e3).prop_map(|x| format!("{x:?}")),
+        1 => (0.0f64..1.0).prop_map(|x| format!("{x:?}")),
+        1 => (0u64..100_000).prop_map(|n| n.to_string()),
     ];
     let top = prop::sample::select(vec![
         "dim",
@@ -159,26 +158,22 @@ enum Mutation {
 }
 
 fn mutation() -> impl Strategy<Value = Mutation> {
+    let (weight, fixed) = one_of(&[
+        "particles 18446744073709551615",
+        "particles 99999999999",
+        "dim 2",
+        "diameter inf",
+        "mass -0",
+        "box_length nan",
+        "data",
+        "",
+    ]);
     prop_oneof![
         (0usize..10_000).prop_map(Mutation::Truncate),
         (0usize..10_000, 0u8..128).prop_map(|(i, b)| Mutation::Flip(i, b)),
         (0usize..40).prop_map(Mutation::DeleteLine),
         (0usize..40).prop_map(Mutation::DuplicateLine),
-        (
-            0usize..40,
-            prop_oneof![
-                Just("particles 18446744073709551615".to_string()),
-                Just("particles 99999999999".to_string()),
-                Just("dim 2".to_string()),
-                Just("diameter inf".to_string()),
-                Just("mass -0".to_string()),
-                Just("box_length nan".to_string()),
-                Just("data".to_string()),
-                Just("".to_string()),
-                "[ -~]{0,40}",
-            ]
-        )
-            .prop_map(|(i, l)| Mutation::ReplaceLine(i, l)),
+        (0usize..40, prop_oneof![weight => fixed, 1 => "[ -~]{0,40}"]).prop_map(|(i, l)| Mutation::ReplaceLine(i, l)),
     ]
 }
 
