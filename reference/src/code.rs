@@ -33,10 +33,13 @@ pub trait Code: Sync {
     fn names(&self) -> &'static Names;
     /// The scene's engine of this code.
     fn engine(&self) -> EngineKind;
-    /// The per-atom density that makes the code's mass exactly `mass`.
-    fn density_for_mass(&self, dim: usize, mass: f64, diameter: f64) -> anyhow::Result<f64>;
-    /// The mass the code computes from `density` and `diameter`.
+    /// The mass the code computes from `density` and `diameter`, as its
+    /// own product in its order of operations.
     fn mass_from_density(&self, dim: usize, density: f64, diameter: f64) -> f64;
+    /// The per-atom density that makes the code's mass exactly `mass`.
+    fn density_for_mass(&self, dim: usize, mass: f64, diameter: f64) -> anyhow::Result<f64> {
+        crate::data::exact_factor(mass, |rho| self.mass_from_density(dim, rho, diameter))
+    }
     /// The mass convention, as the deck's comment names it.
     fn mass_convention(&self, dim: usize) -> &'static str;
     /// Whether the code has a choice of pair style (`[lammps] pair_style`).

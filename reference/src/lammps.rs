@@ -8,15 +8,11 @@ use hardsoft_core::Scene;
 use hardsoft_series::num;
 use std::fmt::Write as _;
 
-/// Density that makes LAMMPS' `atom_style sphere` mass exactly `mass`.
-/// `AtomVecSphere::data_atom_post` sets `rmass = density · (4π/3 · a·a·a)`
-/// with `a = 0.5 · diameter`, in 2D as well (the sphere volume, not the
-/// disc area); this is that product in the same order of operations.
-pub fn density_for_mass(mass: f64, diameter: f64) -> anyhow::Result<f64> {
-    super::data::exact_factor(mass, |rho| mass_from_density(rho, diameter))
-}
-
-/// The mass LAMMPS computes from `density` and `diameter`.
+/// The mass LAMMPS' `atom_style sphere` gives an atom of `density` and
+/// `diameter`: `AtomVecSphere::data_atom_post` sets `rmass = density ·
+/// (4π/3 · a·a·a)` with `a = 0.5 · diameter`, in 2D as well (the sphere
+/// volume, not the disc area); this is that product in the same order of
+/// operations.
 pub fn mass_from_density(density: f64, diameter: f64) -> f64 {
     let a = 0.5 * diameter;
     density * (4.0 * std::f64::consts::PI / 3.0 * a * a * a)
@@ -85,9 +81,6 @@ impl Code for Lammps {
     }
     fn engine(&self) -> EngineKind {
         EngineKind::Lammps
-    }
-    fn density_for_mass(&self, _dim: usize, mass: f64, diameter: f64) -> anyhow::Result<f64> {
-        density_for_mass(mass, diameter)
     }
     fn mass_from_density(&self, _dim: usize, density: f64, diameter: f64) -> f64 {
         mass_from_density(density, diameter)

@@ -8,15 +8,10 @@ use hardsoft_core::Scene;
 use hardsoft_series::num;
 use std::fmt::Write as _;
 
-/// Density that makes LIGGGHTS' `atom_style granular` mass exactly `mass`.
-/// `AtomVecSphere::data_atom` sets `rmass = π·a·a·density` in 2D (the
-/// disc area) and `4π/3·a·a·a·density` in 3D, `a = 0.5 · diameter`; this is
-/// that product in the same order of operations.
-pub fn density_for_mass(dim: usize, mass: f64, diameter: f64) -> anyhow::Result<f64> {
-    super::data::exact_factor(mass, |rho| mass_from_density(dim, rho, diameter))
-}
-
-/// The mass LIGGGHTS computes from `density` and `diameter`.
+/// The mass LIGGGHTS' `atom_style granular` gives an atom of `density`
+/// and `diameter`: `AtomVecSphere::data_atom` sets `rmass = π·a·a·density`
+/// in 2D (the disc area) and `4π/3·a·a·a·density` in 3D, `a = 0.5 ·
+/// diameter`; this is that product in the same order of operations.
 pub fn mass_from_density(dim: usize, density: f64, diameter: f64) -> f64 {
     use std::f64::consts::PI;
     let a = 0.5 * diameter;
@@ -72,9 +67,6 @@ impl Code for Liggghts {
     }
     fn engine(&self) -> EngineKind {
         EngineKind::Liggghts
-    }
-    fn density_for_mass(&self, dim: usize, mass: f64, diameter: f64) -> anyhow::Result<f64> {
-        density_for_mass(dim, mass, diameter)
     }
     fn mass_from_density(&self, dim: usize, density: f64, diameter: f64) -> f64 {
         mass_from_density(dim, density, diameter)

@@ -115,15 +115,17 @@ fn data_file_round_trip_is_bitwise() {
         check_round_trip::<2>(code, &scene_2d());
     }
     // The two mass conventions differ in 2D only.
-    let lmp = lammps::density_for_mass(1.0, 1.0).unwrap();
-    assert_eq!(liggghts::density_for_mass(3, 1.0, 1.0).unwrap(), lmp);
-    let lig2 = liggghts::density_for_mass(2, 1.0, 1.0).unwrap();
+    let (lammps_code, liggghts_code) = (ReferenceCode::Lammps.code(), ReferenceCode::Liggghts.code());
+    let lmp = lammps_code.density_for_mass(3, 1.0, 1.0).unwrap();
+    assert_eq!(lammps_code.density_for_mass(2, 1.0, 1.0).unwrap(), lmp);
+    assert_eq!(liggghts_code.density_for_mass(3, 1.0, 1.0).unwrap(), lmp);
+    let lig2 = liggghts_code.density_for_mass(2, 1.0, 1.0).unwrap();
     assert!((lig2 / lmp - 2.0 / 3.0).abs() < 1e-15, "disc area / sphere volume = 3/2 at a = 1/2");
     // Masses other than 1 and other diameters are exact as well.
     for (m, d) in [(2.5, 1.0), (1.0, 0.7), (3.0, 2.0)] {
-        assert_eq!(lammps::mass_from_density(lammps::density_for_mass(m, d).unwrap(), d), m);
+        assert_eq!(lammps::mass_from_density(lammps_code.density_for_mass(3, m, d).unwrap(), d), m);
         for dim in [2, 3] {
-            let rho = liggghts::density_for_mass(dim, m, d).unwrap();
+            let rho = liggghts_code.density_for_mass(dim, m, d).unwrap();
             assert_eq!(liggghts::mass_from_density(dim, rho, d), m);
         }
     }
