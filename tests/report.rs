@@ -5,12 +5,11 @@
 //! The Chromium check needs Debian's `chromium` (`.ci/test` installs it and
 //! sets `HARDSOFT_REQUIRE_CHROMIUM=1`, which turns the skip into a failure).
 
+mod common;
+
+use common::{clusters_2d, hardsoft};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn hardsoft(dir: &Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hardsoft")).current_dir(dir).args(args).output().expect("program starts")
-}
 
 /// 3D, N = 300, two contact times, ED and MD, 2 replicas, to τ = 1: a few
 /// seconds; enough for every section except LAMMPS.
@@ -35,6 +34,15 @@ steps_per_contact = 20
 [output]
 samples = 20
 "#;
+
+/// `dir/<file>`, which must hold every one of `texts`.
+fn page_with(dir: &Path, file: &str, texts: &[&str]) -> String {
+    let page = std::fs::read_to_string(dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+    for s in texts {
+        assert!(page.contains(s), "`{s}` missing from {file}");
+    }
+    page
+}
 
 /// Every value of `attr="…"` in the page.
 fn attribute_values(html: &str, attr: &str) -> Vec<String> {
@@ -88,11 +96,8 @@ fn report_of_a_small_run_has_every_image_and_renders_in_chromium() {
     );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let rep = dir.path().join("rep");
-    let html = std::fs::read_to_string(rep.join("report.html")).unwrap();
-    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
-
     // Sections the data supports are there, and the quick notice.
-    for s in [
+    let sections = [
         "energy against Haff",
         "Fig. 2 left",
         "Fig. 2 right",
@@ -103,10 +108,9 @@ fn report_of_a_small_run_has_every_image_and_renders_in_chromium() {
         "Checks run for this report",
         "provenance",
         "Quick report",
-    ] {
-        assert!(html.contains(s), "section `{s}` missing from report.html");
-        assert!(md.contains(s), "section `{s}` missing from report.md");
-    }
+    ];
+    let html = page_with(&rep, "report.html", &sections);
+    let md = page_with(&rep, "report.md", &sections);
     // The checks table has a verdict per check.
     assert!(html.contains("<td>PASS</td>") || html.contains("<td>FAIL</td>"));
 
@@ -191,44 +195,19 @@ fn report_of_an_unknown_scene_or_an_empty_folder_says_what_is_wrong() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
-/// 2D, strongly dissipative: leaves the HCS early and forms clusters.
-const CLUSTERS: &str = r#"
-dim = 2
-particles = 2500
-volume_fraction = 0.25
-restitution = 0.8
-seed = 2
-engines = ["ed"]
-[init]
-thermalize_collisions = 20
-[stop]
-tau = 50.0
-[ed]
-tau_c0 = 0.01
-[observe]
-clusters = true
-[output]
-samples = 60
-snapshots = [1, 50]
-snapshot_zoom = [0.5, 0.0, 0.5]
-"#;
-
 /// A replicated cluster run gets the saturation section: every replica's
 /// exponents over the last decade, and their mean against the paper's laws.
 #[test]
 fn replicated_cluster_runs_are_measured_replica_by_replica() {
     let dir = tempfile::tempdir().unwrap();
-    let scene =
-        CLUSTERS.replace("seed = 2\n", "seed = 2\nreplicas = 4\n").replace("particles = 2500", "particles = 900");
+    let scene = format!("replicas = 4\n{}", clusters_2d(900, 2, 50.0, "[1, 50]"));
     std::fs::write(dir.path().join("sat.toml"), scene).unwrap();
     let run = hardsoft(dir.path(), &["run", "sat.toml", "--out", "run", "--quiet"]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let out = hardsoft(dir.path(), &["report", "run", "--quiet"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let html = std::fs::read_to_string(dir.path().join("run/report.html")).unwrap();
-    for s in ["Saturation regime over replicas (run)", "E exponent", "f_c exponent", "the paper's -2"] {
-        assert!(html.contains(s), "`{s}` missing from report.html");
-    }
+    let texts = ["Saturation regime over replicas (run)", "E exponent", "f_c exponent", "the paper's -2"];
+    let html = page_with(&dir.path().join("run"), "report.html", &texts);
     // One row per replica, numbered 0 … 3.
     for k in 0..4 {
         assert!(html.contains(&format!("<tr><td>{k}</td><td>-")), "no row for replica {k}");
@@ -240,23 +219,24 @@ fn replicated_cluster_runs_are_measured_replica_by_replica() {
 #[test]
 fn cluster_growth_report_has_figs_1_3_4_5_and_the_regime_table() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("clusters.toml"), CLUSTERS).unwrap();
+    std::fs::write(dir.path().join("clusters.toml"), clusters_2d(2500, 2, 50.0, "[1, 50]")).unwrap();
     let run = hardsoft(dir.path(), &["run", "clusters.toml", "--out", "run", "--quiet"]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let out = hardsoft(dir.path(), &["report", "run", "--quiet"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let rep = dir.path().join("run");
-    let html = std::fs::read_to_string(rep.join("report.html")).unwrap();
-    for s in [
-        "Cluster growth: energy and collision frequency (Fig. 1)",
-        "Cluster growth: cluster moments (Fig. 4)",
-        "Cluster growth: the three regimes measured",
-        "Cluster growth: snapshots (Figs. 3, 5)",
-        "cluster-growth exponent",
-        "m_x plateau",
-    ] {
-        assert!(html.contains(s), "`{s}` missing from report.html");
-    }
+    let html = page_with(
+        &rep,
+        "report.html",
+        &[
+            "Cluster growth: energy and collision frequency (Fig. 1)",
+            "Cluster growth: cluster moments (Fig. 4)",
+            "Cluster growth: the three regimes measured",
+            "Cluster growth: snapshots (Figs. 3, 5)",
+            "cluster-growth exponent",
+            "m_x plateau",
+        ],
+    );
     // The regime table has the run's row: r, and the τ at which it left the HCS.
     assert!(html.contains("<tr><td>0.8</td><td>"), "no regime row for r = 0.8");
     let images = attribute_values(&html, "src");
@@ -275,12 +255,8 @@ fn cluster_growth_report_has_figs_1_3_4_5_and_the_regime_table() {
 fn stress_report_has_the_stability_matrix_table_and_heat_map() {
     let dir = tempfile::tempdir().unwrap();
     // Steps per contact across the stability limit: refusals and passes.
-    let v = Command::new(env!("CARGO_BIN_EXE_hardsoft"))
-        .current_dir(dir.path())
-        .args(["validate", "--suite", "stress", "--out", "st"])
-        .env("HARDSOFT_STRESS_FILTER", "md-steps-per-contact")
-        .output()
-        .unwrap();
+    let env = [("HARDSOFT_STRESS_FILTER", "md-steps-per-contact".to_string())];
+    let v = common::hardsoft_with(dir.path(), &["validate", "--suite", "stress", "--out", "st"], &env);
     assert!(v.status.success(), "{}", String::from_utf8_lossy(&v.stderr));
     let out = hardsoft(dir.path(), &["report", "st", "--quiet"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

@@ -34,11 +34,24 @@ fn scene_3d() -> Scene {
 }
 
 fn scene_3d_with(stop: &str, md: &str) -> Scene {
+    parity_scene(3, 343, stop, md)
+}
+
+/// 2D, N = 256, ν = 0.25, r = 0.9, τ_c(0) = 0.05, to t = 4 (about 6
+/// collisions per particle; t_E(0) = 0.56).
+fn scene_2d() -> Scene {
+    parity_scene(2, 256, "time = 4.0", "")
+}
+
+/// The gas of the parity tests (ν = 0.25, r = 0.9, τ_c(0) = 0.05, 21
+/// linear samples), run by our MD and both codes: `stop` is the `[stop]`
+/// section, `md` more keys of `[md]`.
+fn parity_scene(dim: usize, particles: usize, stop: &str, md: &str) -> Scene {
     Scene::from_toml(&format!(
         r#"
-description = "reference parity 3D"
-dim = 3
-particles = 343
+description = "reference parity {dim}D"
+dim = {dim}
+particles = {particles}
 volume_fraction = 0.25
 restitution = 0.9
 seed = 7
@@ -53,30 +66,6 @@ samples = 21
 spacing = "linear"
 "#
     ))
-    .unwrap()
-}
-
-/// 2D, N = 256, ν = 0.25, r = 0.9, τ_c(0) = 0.05, to t = 4 (about 6
-/// collisions per particle; t_E(0) = 0.56).
-fn scene_2d() -> Scene {
-    Scene::from_toml(
-        r#"
-description = "reference parity 2D"
-dim = 2
-particles = 256
-volume_fraction = 0.25
-restitution = 0.9
-seed = 7
-engines = ["md", "lammps", "liggghts"]
-[stop]
-time = 4.0
-[md]
-tau_c0 = 0.05
-[output]
-samples = 21
-spacing = "linear"
-"#,
-    )
     .unwrap()
 }
 
@@ -126,15 +115,17 @@ fn data_file_round_trip_is_bitwise() {
         check_round_trip::<2>(code, &scene_2d());
     }
     // The two mass conventions differ in 2D only.
-    let lmp = lammps::density_for_mass(1.0, 1.0).unwrap();
-    assert_eq!(liggghts::density_for_mass(3, 1.0, 1.0).unwrap(), lmp);
-    let lig2 = liggghts::density_for_mass(2, 1.0, 1.0).unwrap();
+    let (lammps_code, liggghts_code) = (ReferenceCode::Lammps.code(), ReferenceCode::Liggghts.code());
+    let lmp = lammps_code.density_for_mass(3, 1.0, 1.0).unwrap();
+    assert_eq!(lammps_code.density_for_mass(2, 1.0, 1.0).unwrap(), lmp);
+    assert_eq!(liggghts_code.density_for_mass(3, 1.0, 1.0).unwrap(), lmp);
+    let lig2 = liggghts_code.density_for_mass(2, 1.0, 1.0).unwrap();
     assert!((lig2 / lmp - 2.0 / 3.0).abs() < 1e-15, "disc area / sphere volume = 3/2 at a = 1/2");
     // Masses other than 1 and other diameters are exact as well.
     for (m, d) in [(2.5, 1.0), (1.0, 0.7), (3.0, 2.0)] {
-        assert_eq!(lammps::mass_from_density(lammps::density_for_mass(m, d).unwrap(), d), m);
+        assert_eq!(lammps::mass_from_density(lammps_code.density_for_mass(3, m, d).unwrap(), d), m);
         for dim in [2, 3] {
-            let rho = liggghts::density_for_mass(dim, m, d).unwrap();
+            let rho = liggghts_code.density_for_mass(dim, m, d).unwrap();
             assert_eq!(liggghts::mass_from_density(dim, rho, d), m);
         }
     }
