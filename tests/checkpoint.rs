@@ -13,7 +13,6 @@ mod common;
 
 use common::{hardsoft_with, text};
 use serde_json::Value;
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -56,54 +55,11 @@ fn resume(dir: &Path, env: &[(&str, String)]) -> Output {
     hardsoft_with(dir, &["run", "--resume", "run", "--quiet"], env)
 }
 
-fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
-        for e in std::fs::read_dir(dir).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                walk(root, &p, out);
-            } else {
-                out.insert(p.strip_prefix(root).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    walk(root, root, &mut out);
-    out
-}
-
-/// Timing fields, the machine's CPU and SIMD path (a resuming machine may
-/// differ) and the record of the resumption removed.
-fn untimed(v: &mut Value) {
-    match v {
-        Value::Object(m) => {
-            m.retain(|k, _| {
-                !(k.contains("wall") || k.ends_with("_per_s") || ["resumed_with", "cpu", "simd"].contains(&k.as_str()))
-            });
-            m.values_mut().for_each(untimed);
-        }
-        Value::Array(a) => a.iter_mut().for_each(untimed),
-        _ => {}
-    }
-}
-
+/// The run folders `full` and `other` hold the same run, timing fields,
+/// the machine's CPU and SIMD path (a resuming machine may differ) and the
+/// record of the resumption apart.
 fn assert_same_run(full: &Path, other: &Path, what: &str) {
-    let (a, b) = (files(full), files(other));
-    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>(), "{what}: the files differ");
-    let mut compared = 0;
-    for (name, bytes) in &a {
-        let ext = name.extension().and_then(|e| e.to_str());
-        if ext == Some("json") {
-            let mut x: Value = serde_json::from_slice(bytes).unwrap();
-            let mut y: Value = serde_json::from_slice(&b[name]).unwrap();
-            untimed(&mut x);
-            untimed(&mut y);
-            assert_eq!(x, y, "{what}: {} differs beyond timing fields", name.display());
-        } else {
-            assert!(bytes == &b[name], "{what}: {} is not byte-identical", name.display());
-            compared += 1;
-        }
-    }
+    let compared = common::assert_same_folders(full, other, what, &["resumed_with", "cpu", "simd"]);
     assert!(compared >= 4, "{what}: only {compared} data files compared");
 }
 

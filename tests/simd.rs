@@ -3,10 +3,9 @@
 //! always among them) write byte-identical data files, and JSON files that
 //! differ only in timing fields and the `simd` field.
 
-use serde_json::Value;
-use std::collections::BTreeMap;
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 /// 3D, ED (cells, ν = 0.25) and MD, TC, from a generated state.
 const DILUTE_3D: &str = r#"
@@ -84,44 +83,11 @@ collisions = 30
 samples = 20
 "#;
 
-fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(dir) = stack.pop() {
-        for e in std::fs::read_dir(dir).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.insert(p.strip_prefix(root).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
-}
-
-/// Timing fields and the SIMD path removed (the CPU is the same).
-fn untimed(v: &mut Value) {
-    match v {
-        Value::Object(m) => {
-            m.retain(|k, _| !(k.contains("wall") || k.ends_with("_per_s") || k == "simd" || k == "command_line"));
-            m.values_mut().for_each(untimed);
-        }
-        Value::Array(a) => a.iter_mut().for_each(untimed),
-        _ => {}
-    }
-}
-
 fn run(dir: &Path, scene: &str, path: &str) -> PathBuf {
     let out = dir.join(format!("{scene}-{path}"));
-    let s = Command::new(env!("CARGO_BIN_EXE_hardsoft"))
-        .current_dir(dir)
-        .env("HARDSOFT_SIMD", path)
-        .args(["run", &format!("{scene}.toml"), "--quiet", "--out"])
-        .arg(&out)
-        .output()
-        .expect("program starts");
-    assert!(s.status.success(), "{scene} on {path}: {}", String::from_utf8_lossy(&s.stderr));
+    let args = ["run", &format!("{scene}.toml"), "--quiet", "--out", out.to_str().unwrap()];
+    let s = common::hardsoft_with(dir, &args, &[("HARDSOFT_SIMD", path.to_string())]);
+    assert!(s.status.success(), "{scene} on {path}: {}", common::text(&s));
     out
 }
 
@@ -134,23 +100,14 @@ fn every_path_gives_the_same_bits() {
         [("dilute-3d", DILUTE_3D), ("dense-3d", DENSE_3D), ("clusters-2d", CLUSTERS_2D), ("dense-2d", DENSE_2D)]
     {
         std::fs::write(dir.path().join(format!("{name}.toml")), scene).unwrap();
-        let reference = files(&run(dir.path(), name, "portable"));
-        assert!(reference.keys().any(|k| k.ends_with("ed.csv")), "{name}: no ed.csv");
+        let reference = run(dir.path(), name, "portable");
+        assert!(reference.join("ed.csv").is_file(), "{name}: no ed.csv");
         for path in paths.iter().filter(|&&p| p != "portable") {
-            let other = files(&run(dir.path(), name, path));
-            assert_eq!(reference.keys().collect::<Vec<_>>(), other.keys().collect::<Vec<_>>(), "{name}: files");
-            for (file, bytes) in &reference {
-                if file.extension().and_then(|e| e.to_str()) == Some("json") {
-                    let parse = |b: &[u8]| -> Value {
-                        let mut v = serde_json::from_slice(b).unwrap();
-                        untimed(&mut v);
-                        v
-                    };
-                    assert_eq!(parse(bytes), parse(&other[file]), "{name}: {} on {path}", file.display());
-                } else {
-                    assert!(bytes == &other[file], "{name}: {} differs on {path} from portable", file.display());
-                }
-            }
+            let other = run(dir.path(), name, path);
+            // The command lines differ in --out.
+            let what = format!("{name} on {path} against portable");
+            let compared = common::assert_same_folders(&reference, &other, &what, &["simd", "command_line"]);
+            assert!(compared >= 3, "{what}: only {compared} data files compared");
         }
     }
 }
@@ -159,13 +116,9 @@ fn every_path_gives_the_same_bits() {
 fn a_path_the_cpu_lacks_or_an_unknown_one_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let refuse = |value: &str, expect: &str| {
-        let s = Command::new(env!("CARGO_BIN_EXE_hardsoft"))
-            .current_dir(dir.path())
-            .env("HARDSOFT_SIMD", value)
-            .args(["run", "elastic-3d", "--quiet"])
-            .output()
-            .expect("program starts");
-        let err = String::from_utf8_lossy(&s.stderr);
+        let s =
+            common::hardsoft_with(dir.path(), &["run", "elastic-3d", "--quiet"], &[("HARDSOFT_SIMD", value.into())]);
+        let err = common::text(&s);
         assert!(!s.status.success() && err.contains("HARDSOFT_SIMD") && err.contains(expect), "{value}: {err}");
         assert!(!dir.path().join("runs").exists(), "{value}: something was written");
     };

@@ -54,3 +54,57 @@ snapshot_zoom = [0.5, 0.0, 0.5]
     );
     scene(2, particles, 0.25, 0.8, seed, &rest)
 }
+
+/// Every file below `root`, by its path relative to `root`.
+pub fn files(root: &Path) -> std::collections::BTreeMap<std::path::PathBuf, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, out: &mut std::collections::BTreeMap<std::path::PathBuf, Vec<u8>>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.insert(p.strip_prefix(root).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    let mut out = std::collections::BTreeMap::new();
+    walk(root, root, &mut out);
+    out
+}
+
+/// `v` without its timing fields (`*wall*`, `*_per_s`) and the keys
+/// `ignore`, at every depth.
+pub fn untimed(v: &mut serde_json::Value, ignore: &[&str]) {
+    match v {
+        serde_json::Value::Object(m) => {
+            m.retain(|k, _| !(k.contains("wall") || k.ends_with("_per_s") || ignore.contains(&k.as_str())));
+            m.values_mut().for_each(|v| untimed(v, ignore));
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(|v| untimed(v, ignore)),
+        _ => {}
+    }
+}
+
+/// Asserts that the folders `a` and `b` hold the same files, each
+/// byte-identical except the JSON ones, which must agree but for their
+/// timing fields and the keys `ignore`; returns how many files were
+/// compared byte for byte.
+pub fn assert_same_folders(a: &Path, b: &Path, what: &str, ignore: &[&str]) -> usize {
+    let (a, b) = (files(a), files(b));
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>(), "{what}: the files differ");
+    let mut compared = 0;
+    for (name, bytes) in &a {
+        if name.extension().and_then(|e| e.to_str()) == Some("json") {
+            let parse = |bytes: &[u8]| {
+                let mut v: serde_json::Value = serde_json::from_slice(bytes).unwrap();
+                untimed(&mut v, ignore);
+                v
+            };
+            assert_eq!(parse(bytes), parse(&b[name]), "{what}: {} differs beyond timing fields", name.display());
+        } else {
+            assert!(bytes == &b[name], "{what}: {} is not byte-identical", name.display());
+            compared += 1;
+        }
+    }
+    compared
+}
