@@ -291,7 +291,7 @@ impl<const D: usize> EdEngine<D> {
         let t = self.time;
         for i in 0..self.body.len() {
             self.advance_particle(i, t);
-            if self.ncell == 1 {
+            if self.ncell == 1 && self.strategy == Strategy::Cells {
                 self.body[i].x = self.pbox.wrap(self.body[i].x);
             }
         }
@@ -446,7 +446,10 @@ impl<const D: usize> EdEngine<D> {
         if self.counters.collisions.is_multiple_of(4096) {
             self.update_rapid_dt();
         }
-        if self.ncell == 1 {
+        if self.ncell == 1 && self.strategy == Strategy::Cells {
+            // A one-cell box with cells keeps its coordinates bounded
+            // (see `cell_exit`); lists wrap at rebuilds, with the list
+            // centre, as `shell_exit` needs the two in the same image.
             self.body[i].x = self.pbox.wrap(self.body[i].x);
             self.body[j].x = self.pbox.wrap(self.body[j].x);
         }
