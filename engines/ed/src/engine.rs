@@ -11,7 +11,7 @@ use crate::grid::{Divisor, MAX_CELLS_PER_SIDE};
 use crate::lists::{LISTS_FROM_VOLUME_FRACTION, LIST_MEMBERS, SHELL_2D, SHELL_RANGE};
 use crate::queue::Calendar;
 pub use crate::state::{EdConfig, EdCounters, EdEngine, Strategy};
-use crate::types::{Body, Events, List, MAX_NEIGHBOURS, NONE, NO_EVENT, NO_EVENTS};
+use crate::types::{Body, Events, List, Pending, MAX_NEIGHBOURS, NONE, NO_EVENTS};
 use hardsoft_core::{Engine, EngineError, State, Target, Vector};
 
 /// How many back-to-back collisions of one particle, each following the
@@ -366,8 +366,16 @@ impl<const D: usize> EdEngine<D> {
         let j = ev.partner as usize;
         if ev.stamp != self.stamp[j] {
             self.counters.stale += 1;
+            // The runner-up, if its partner has not collided since: every
+            // other pair of `i` whose partner has not either comes no
+            // sooner (the rest were seen by their partners' own scans).
+            // Its time stays the bound for what a crossing's scan may add,
+            // as a runner-up without a partner: a later event kept there
+            // would be handed over in turn with the pairs in between
+            // unseen (the oracle test found such misses with cells, about
+            // one in 3·10^5 collisions at ν ≥ 0.2).
             if next.partner != NONE && next.stamp == self.stamp[next.partner as usize] {
-                self.events[i] = Events([next, NO_EVENT]);
+                self.events[i] = Events([next, Pending { time: next.time, partner: NONE, stamp: 0 }]);
                 let (cross, _) = self.crossing(i);
                 self.schedule(i, cross);
             } else {
