@@ -250,7 +250,7 @@ impl<const D: usize> EdEngine<D> {
 
     /// A per-particle quantity in the caller's particle order.
     fn by_id<T: Copy>(&self, f: impl Fn(usize) -> T) -> Vec<T> {
-        let mut out: Vec<T> = (0..self.id.len()).map(&f).collect();
+        let mut out = vec![f(0); self.id.len()];
         for (i, &id) in self.id.iter().enumerate() {
             out[id as usize] = f(i);
         }
@@ -543,12 +543,17 @@ impl<const D: usize> Engine<D> for EdEngine<D> {
         }
     }
 
+    /// Summed in the caller's particle order, as [`Self::momentum`].
     fn kinetic_energy(&self) -> f64 {
-        0.5 * self.mass * self.body.iter().map(|b| b.v.norm_squared()).sum::<f64>()
+        0.5 * self.mass * self.by_id(|i| self.body[i].v.norm_squared()).iter().sum::<f64>()
     }
 
+    /// Summed in the caller's particle order, not the engine's own, which
+    /// the re-sorts change: the same velocities give the same bits however
+    /// the particles were last sorted, and those of `state().momentum()`.
+    /// (A total momentum is round-off, so any other order changes it.)
     fn momentum(&self) -> Vector<D> {
-        self.body.iter().fold(Vector::<D>::zeros(), |s, b| s + b.v) * self.mass
+        self.by_id(|i| self.body[i].v).iter().fold(Vector::<D>::zeros(), |s, v| s + v) * self.mass
     }
 
     fn collisions(&self) -> u64 {

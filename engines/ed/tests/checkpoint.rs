@@ -5,7 +5,7 @@
 
 use hardsoft_core::lattice::lattice_start;
 use hardsoft_core::{theory, Checkpoint, Dec, Enc, Engine, Target};
-use hardsoft_ed::{EdConfig, EdEngine, Strategy};
+use hardsoft_ed::{EdConfig, EdCounters, EdEngine, Strategy};
 
 fn snapshot<E: Checkpoint>(e: &E) -> Vec<u8> {
     e.sealed()
@@ -13,6 +13,13 @@ fn snapshot<E: Checkpoint>(e: &E) -> Vec<u8> {
 
 fn restore<E: Checkpoint>(file: &[u8]) -> E {
     E::from_sealed(file).expect("a whole snapshot of this engine")
+}
+
+/// The engine's figures in a run's summary and series, as bits: kinetic
+/// energy, momentum, virial, counters, per-particle collision counts.
+fn summary<const D: usize>(e: &EdEngine<D>) -> (u64, Vec<u64>, u64, EdCounters, Vec<u64>) {
+    let p = e.momentum().iter().map(|x| x.to_bits()).collect();
+    (e.kinetic_energy().to_bits(), p, e.virial().to_bits(), e.counters(), e.particle_collisions())
 }
 
 fn check<const D: usize>(n: usize, nu: f64, config: EdConfig, free_times: f64) {
@@ -37,8 +44,8 @@ fn check<const D: usize>(n: usize, nu: f64, config: EdConfig, free_times: f64) {
         chunk = chunk * 2 + 3;
     }
     assert!(snapshot(&resumed) == snapshot(&whole), "{D}D N = {n}: the resumed engine differs");
-    assert_eq!(resumed.kinetic_energy().to_bits(), whole.kinetic_energy().to_bits());
-    assert_eq!(resumed.virial().to_bits(), whole.virial().to_bits());
+    // The figures a run's summary takes from the engine, to the bit.
+    assert_eq!(summary(&resumed), summary(&whole), "{D}D N = {n}: the summary figures differ");
     let c = whole.collisions() + n as u64;
     whole.advance(Target::Collisions(c)).unwrap();
     while !resumed.advance_some(Target::Collisions(c), 11).unwrap() {
@@ -100,4 +107,33 @@ fn a_damaged_snapshot_is_refused() {
     let sealed = e.seal();
     let err = EdEngine::<3>::load(&mut Dec::unseal(&sealed).unwrap()).err().unwrap().to_string();
     assert!(err.contains("`md` engine"), "{err}");
+}
+
+/// The sums over particles (kinetic energy, momentum) do not depend on the
+/// engine's own particle order, which its re-sorts change: an engine that
+/// has re-sorted many times and one built afresh from its state (sorted
+/// once) give the same bits, and those of the state's own sums. (Summed in
+/// the engine's order, the kinetic energy here differed by 2 ulp.)
+#[test]
+fn sums_over_particles_do_not_depend_on_the_engines_order() {
+    for (nu, config) in [
+        (0.25, EdConfig { restitution: 1.0, contact_time: 0.0 }),
+        (0.45, EdConfig { restitution: 0.8, contact_time: 1e-3 }),
+    ] {
+        let state = lattice_start::<3>(1000, nu, 4);
+        let mut ed = EdEngine::<3>::new(&state, config).unwrap();
+        // 40 collisions per particle: past several re-sorts.
+        ed.advance(Target::Collisions(20_000)).unwrap();
+        let s = ed.state();
+        let fresh = EdEngine::<3>::new(&s, config).unwrap();
+        let bits = |p: hardsoft_core::Vector<3>| p.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for e in [&ed, &fresh] {
+            assert_eq!(e.kinetic_energy().to_bits(), s.kinetic_energy().to_bits(), "nu = {nu}");
+            assert_eq!(bits(e.momentum()), bits(s.momentum()), "nu = {nu}");
+        }
+        // The velocities in another order sum differently: the test can fail.
+        let mut reversed = s.clone();
+        reversed.velocities.reverse();
+        assert_ne!(bits(reversed.momentum()), bits(s.momentum()), "nu = {nu}");
+    }
 }
