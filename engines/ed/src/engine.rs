@@ -11,7 +11,7 @@ use crate::grid::{Divisor, MAX_CELLS_PER_SIDE};
 use crate::lists::{LISTS_FROM_VOLUME_FRACTION, LIST_MEMBERS, SHELL_2D, SHELL_RANGE};
 use crate::queue::Calendar;
 pub use crate::state::{EdConfig, EdCounters, EdEngine, Strategy};
-use crate::types::{Body, Events, List, MAX_NEIGHBOURS, NONE, NO_EVENT, NO_EVENTS};
+use crate::types::{Body, Events, List, Pending, MAX_NEIGHBOURS, NONE, NO_EVENTS};
 use hardsoft_core::{Engine, EngineError, SimdError, SimdPath, State, Target, Vector};
 
 /// How many back-to-back collisions of one particle, each following the
@@ -264,7 +264,7 @@ impl<const D: usize> EdEngine<D> {
 
     /// A per-particle quantity in the caller's particle order.
     fn by_id<T: Copy>(&self, f: impl Fn(usize) -> T) -> Vec<T> {
-        let mut out: Vec<T> = (0..self.id.len()).map(&f).collect();
+        let mut out = vec![f(0); self.id.len()];
         for (i, &id) in self.id.iter().enumerate() {
             out[id as usize] = f(i);
         }
@@ -305,7 +305,7 @@ impl<const D: usize> EdEngine<D> {
         let t = self.time;
         for i in 0..self.body.len() {
             self.advance_particle(i, t);
-            if self.ncell == 1 {
+            if self.ncell == 1 && self.strategy == Strategy::Cells {
                 self.body[i].x = self.pbox.wrap(self.body[i].x);
             }
         }
@@ -380,8 +380,16 @@ impl<const D: usize> EdEngine<D> {
         let j = ev.partner as usize;
         if ev.stamp != self.stamp[j] {
             self.counters.stale += 1;
+            // The runner-up, if its partner has not collided since: every
+            // other pair of `i` whose partner has not either comes no
+            // sooner (the rest were seen by their partners' own scans).
+            // Its time stays the bound for what a crossing's scan may add,
+            // as a runner-up without a partner: a later event kept there
+            // would be handed over in turn with the pairs in between
+            // unseen (the oracle test found such misses with cells, about
+            // one in 3·10^5 collisions at ν ≥ 0.2).
             if next.partner != NONE && next.stamp == self.stamp[next.partner as usize] {
-                self.events[i] = Events([next, NO_EVENT]);
+                self.events[i] = Events([next, Pending { time: next.time, partner: NONE, stamp: 0 }]);
                 let (cross, _) = self.crossing(i);
                 self.schedule(i, cross);
             } else {
@@ -460,7 +468,10 @@ impl<const D: usize> EdEngine<D> {
         if self.counters.collisions.is_multiple_of(4096) {
             self.update_rapid_dt();
         }
-        if self.ncell == 1 {
+        if self.ncell == 1 && self.strategy == Strategy::Cells {
+            // A one-cell box with cells keeps its coordinates bounded
+            // (see `cell_exit`); lists wrap at rebuilds, with the list
+            // centre, as `shell_exit` needs the two in the same image.
             self.body[i].x = self.pbox.wrap(self.body[i].x);
             self.body[j].x = self.pbox.wrap(self.body[j].x);
         }
@@ -546,12 +557,17 @@ impl<const D: usize> Engine<D> for EdEngine<D> {
         }
     }
 
+    /// Summed in the caller's particle order, as [`Self::momentum`].
     fn kinetic_energy(&self) -> f64 {
-        0.5 * self.mass * self.body.iter().map(|b| b.v.norm_squared()).sum::<f64>()
+        0.5 * self.mass * self.by_id(|i| self.body[i].v.norm_squared()).iter().sum::<f64>()
     }
 
+    /// Summed in the caller's particle order, not the engine's own, which
+    /// the re-sorts change: the same velocities give the same bits however
+    /// the particles were last sorted, and those of `state().momentum()`.
+    /// (A total momentum is round-off, so any other order changes it.)
     fn momentum(&self) -> Vector<D> {
-        self.body.iter().fold(Vector::<D>::zeros(), |s, b| s + b.v) * self.mass
+        self.by_id(|i| self.body[i].v).iter().fold(Vector::<D>::zeros(), |s, v| s + v) * self.mass
     }
 
     fn collisions(&self) -> u64 {
