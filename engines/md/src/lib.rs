@@ -19,6 +19,7 @@ pub mod law;
 mod neighbour;
 pub mod stability;
 mod step_guard;
+mod team;
 
 pub use binary::{binary_collision, effective_contact, phase_sweep, BinaryCollision, CollisionOutcome, PhaseSweep};
 pub use engine::{MdConfig, MdEngine, TIME_SLACK};

@@ -14,7 +14,6 @@
 //! pair's shift stays valid between builds (as LAMMPS ghost atoms do).
 
 use hardsoft_core::{CheckpointError, Dec, Enc, Vector};
-use rayon::prelude::*;
 
 /// A candidate partner of one cell's particles: index, position with the
 /// image shift added, shift code.
@@ -233,11 +232,7 @@ impl<const D: usize> Builder<D> {
                 out.clear();
                 this.cell_pairs(k * CELL_BLOCK..((k + 1) * CELL_BLOCK).min(ncells), positions, cand, out);
             };
-            if nblocks > 1 && rayon::current_num_threads() > 1 {
-                blocks.par_iter_mut().enumerate().for_each(|(k, b)| work(k, b));
-            } else {
-                blocks.iter_mut().enumerate().for_each(|(k, b)| work(k, b));
-            }
+            crate::team::for_each_mut(&mut blocks[..nblocks], work);
         }
         // Counting sort by i (stable): rows in index order.
         let n = positions.len();

@@ -284,24 +284,9 @@ impl<const D: usize> MdEngine<D> {
     }
 }
 
-impl<const D: usize> Engine<D> for MdEngine<D> {
-    fn name(&self) -> &'static str {
-        "md"
-    }
-
-    /// `time0 + steps·dt`, not accumulated.
-    fn time(&self) -> f64 {
-        self.time_at(self.steps)
-    }
-
-    /// A time target stops at the first step boundary at or after it; a
-    /// collision target once that many contacts have begun.
-    fn advance(&mut self, target: Target) -> Result<(), EngineError> {
-        while !self.advance_some(target, u64::MAX)? {}
-        Ok(())
-    }
-
-    fn advance_some(&mut self, target: Target, budget: u64) -> Result<bool, EngineError> {
+impl<const D: usize> MdEngine<D> {
+    /// [`Engine::advance_some`] on the current threads.
+    fn advance_serving(&mut self, target: Target, budget: u64) -> Result<bool, EngineError> {
         match target {
             Target::Time(t) => {
                 if !t.is_finite() {
@@ -330,6 +315,36 @@ impl<const D: usize> Engine<D> for MdEngine<D> {
                 }
                 Ok(self.collisions >= c)
             }
+        }
+    }
+}
+
+impl<const D: usize> Engine<D> for MdEngine<D> {
+    fn name(&self) -> &'static str {
+        "md"
+    }
+
+    /// `time0 + steps·dt`, not accumulated.
+    fn time(&self) -> f64 {
+        self.time_at(self.steps)
+    }
+
+    /// A time target stops at the first step boundary at or after it; a
+    /// collision target once that many contacts have begun.
+    fn advance(&mut self, target: Target) -> Result<(), EngineError> {
+        while !self.advance_some(target, u64::MAX)? {}
+        Ok(())
+    }
+
+    fn advance_some(&mut self, target: Target, budget: u64) -> Result<bool, EngineError> {
+        // Threads that wait spinning between the step's loops, for a
+        // system of several blocks (see `crate::team`).
+        let threads = rayon::current_num_threads();
+        let blocks = self.x.len().div_ceil(threads::PARTICLE_BLOCK).max(self.pairs.len().div_ceil(threads::PAIR_BLOCK));
+        if threads > 1 && blocks > 1 && budget > 1 {
+            crate::team::with_team(threads, || self.advance_serving(target, budget))
+        } else {
+            self.advance_serving(target, budget)
         }
     }
 

@@ -1,17 +1,18 @@
 //! Threads: the drift, the contact search and the wrap before a list build
-//! run on the current rayon pool (the caller picks its size with
-//! `ThreadPoolBuilder::install`), over blocks of fixed size (particles,
-//! pairs), each block into its own buffer, combined in block order; what is
-//! combined across blocks is either concatenated, a boolean, an integer or
-//! a maximum. The results are therefore bit-identical for any number of
+//! run over blocks of fixed size (particles, pairs), each block into its
+//! own buffer, combined in block order, on the engine's [`crate::team`]
+//! while it advances (as many threads as the current rayon pool has: the
+//! caller picks them with `ThreadPoolBuilder::install`); what is combined
+//! across blocks is either concatenated, a boolean, an integer or a
+//! maximum. The results are therefore bit-identical for any number of
 //! threads (`tests/threads.rs`). A system of one block per loop runs
-//! serially, without touching rayon. (The list build itself splits its
-//! cells the same way, in `neighbour.rs`.)
+//! serially. (The list build itself splits its cells the same way, in
+//! `neighbour.rs`.)
 
 use super::kernels::{dot, drift, find_contacts, search_contacts, Contact, Flags, PairForce, Tally};
 use crate::neighbour::Pair;
+use crate::team::{for_each_mut, parallel};
 use hardsoft_core::{PeriodicBox, SimdPath, Vector};
-use rayon::prelude::*;
 
 /// Pairs per block of the contact search. A parallel search runs blocks
 /// on threads, each into its own contact buffer, and concatenates the
@@ -23,11 +24,6 @@ pub(super) const PAIR_BLOCK: usize = 4096;
 /// per-particle work, so their size changes no result; they are large
 /// enough that a small system runs serially, without rayon's overhead.
 pub(super) const PARTICLE_BLOCK: usize = 8192;
-
-/// Whether to run `blocks` blocks on the current rayon pool.
-fn parallel(blocks: usize) -> bool {
-    blocks > 1 && rayon::current_num_threads() > 1
-}
 
 /// The drift of step 1 into `xn`, in blocks of particles (on the current
 /// rayon pool when there are several); see [`drift`].
@@ -43,17 +39,19 @@ pub(super) fn drift_blocks<const D: usize>(
     let n = xn.len();
     let b = PARTICLE_BLOCK;
     if parallel(n.div_ceil(b)) {
-        xn.par_chunks_mut(b)
-            .enumerate()
-            .map(|(k, xn)| {
-                let r = k * b..k * b + xn.len();
-                drift(simd, &x[r.clone()], &v[r.clone()], &xb[r], xn, dt, far_sq)
-            })
-            .reduce(Flags::default, Flags::or)
+        let mut parts: Vec<(&mut [Vector<D>], Flags)> = xn.chunks_mut(b).map(|c| (c, Flags::default())).collect();
+        for_each_mut(&mut parts, |k, (xn, flags)| {
+            let r = k * b..k * b + xn.len();
+            *flags = drift(simd, &x[r.clone()], &v[r.clone()], &xb[r], xn, dt, far_sq);
+        });
+        parts.iter().fold(Flags::default(), |a, p| a.or(p.1))
     } else {
         drift(simd, x, v, xb, xn, dt, far_sq)
     }
 }
+
+/// A block of the wrap: its new and build positions, and its largest `|v|²`.
+type WrapPart<'a, const D: usize> = ((&'a mut [Vector<D>], &'a mut [Vector<D>]), f64);
 
 /// Wraps the new positions `xn` into the box and copies them to the build
 /// positions `xb`, in blocks of particles; returns the largest `|v|²` of
@@ -75,11 +73,11 @@ pub(super) fn wrap_blocks<const D: usize>(
         v_max_sq
     };
     if parallel(xn.len().div_ceil(b)) {
-        xn.par_chunks_mut(b)
-            .zip(xb.par_chunks_mut(b))
-            .zip(vn.par_chunks(b))
-            .map(|((xn, xb), vn)| wrap(xn, xb, vn))
-            .reduce(|| 0.0, f64::max)
+        let mut parts: Vec<WrapPart<'_, D>> = xn.chunks_mut(b).zip(xb.chunks_mut(b)).map(|c| (c, 0.0)).collect();
+        for_each_mut(&mut parts, |k, ((xn, xb), v_max_sq)| {
+            *v_max_sq = wrap(xn, xb, &vn[k * b..k * b + xn.len()]);
+        });
+        parts.iter().fold(0.0, |a, p| a.max(p.1))
     } else {
         wrap(xn, xb, vn)
     }
@@ -104,12 +102,11 @@ pub(super) fn search_blocks<const D: usize>(
     let blocks = pairs.len().div_ceil(PAIR_BLOCK);
     if parallel(blocks) {
         block_contacts.resize_with(blocks, Default::default);
-        block_contacts.par_iter_mut().zip(pairs.par_chunks(PAIR_BLOCK)).enumerate().for_each(
-            |(k, ((out, tally), chunk))| {
-                out.clear();
-                *tally = find_contacts(simd, pf, shifts, chunk, k * PAIR_BLOCK, x, v, prev, out);
-            },
-        );
+        for_each_mut(&mut block_contacts[..], |k, (out, tally)| {
+            let chunk = &pairs[k * PAIR_BLOCK..((k + 1) * PAIR_BLOCK).min(pairs.len())];
+            out.clear();
+            *tally = find_contacts(simd, pf, shifts, chunk, k * PAIR_BLOCK, x, v, prev, out);
+        });
         out.clear();
         let mut tally = Tally::EMPTY;
         for (o, t) in block_contacts.iter() {
