@@ -239,3 +239,34 @@ pub fn read_summary(dir: &Path) -> anyhow::Result<Summary> {
 pub fn read_provenance(dir: &Path) -> anyhow::Result<crate::provenance::Provenance> {
     read_record(&dir.join("provenance.json"), "run provenance")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A finished engine's summary is kept in its checkpoint record as JSON
+    /// text and read back on resume, so every figure must come back as the
+    /// f64 that was written: round-off-sized figures such as
+    /// `final_momentum_per_particle` (about 1e-17) came back 1 ulp off for
+    /// a third of all values with serde_json's default parser (this one
+    /// did), which made resumed runs differ from uninterrupted ones; the
+    /// workspace enables `float_roundtrip`.
+    #[test]
+    fn a_summary_read_back_from_json_keeps_every_bit() {
+        let mut x: u64 = 7;
+        let mut values = vec![1.1095786059854947e-17];
+        values.extend((0..10_000).map(|_| {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (1.0 + (x >> 11) as f64 / (1u64 << 53) as f64) * 1e-17
+        }));
+        for v in values {
+            let summary = EngineSummary {
+                extra: BTreeMap::from([("final_momentum_per_particle".to_string(), Value::from(v))]),
+                ..EngineSummary::default()
+            };
+            let back: EngineSummary = serde_json::from_str(&serde_json::to_string(&summary).unwrap()).unwrap();
+            let w = back.extra["final_momentum_per_particle"].as_f64().unwrap();
+            assert_eq!(w.to_bits(), v.to_bits(), "{v:e} read back as {w:e}");
+        }
+    }
+}
