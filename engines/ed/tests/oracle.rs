@@ -42,8 +42,10 @@
 //! neighbour lists, 2D and 3D, elastic and inelastic (r = 0.9) with the
 //! TC rule, ν = 0.05–0.5 (and boxes of one cell, whose pairs may meet
 //! through several images), 10^6 collisions per case (in release about
-//! 30 s per 3D case and 15 s per 2D one, two at a time on two cores);
-//! `HARDSOFT_ORACLE_EVENTS=10000000` checks 10^7 per case.
+//! 20 s per 3D case and 12 s per 2D one, 70 s in all on two cores);
+//! `HARDSOFT_ORACLE_EVENTS=10000000` checks 10^7 per case (25 min on two
+//! cores shared with another build: no miss, the largest discrepancy
+//! 0.05 of its tolerance).
 
 mod common;
 use hardsoft_core::lattice::maxwellian_velocities;
