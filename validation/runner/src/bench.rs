@@ -509,12 +509,15 @@ fn bench_md<const D: usize>(
     let mut last = None;
     for k in 0..o.setup.repeats {
         let mut md = MdEngine::new(&start, config)?;
+        // Through `advance_some`, as a run's driver advances it, so that
+        // with several threads the engine's spinning team serves the
+        // step's loops (one `step()` at a time would wake the rayon pool
+        // for every loop instead).
         let r = timed(|| {
-            for _ in 0..steps {
-                md.step()?;
-            }
+            md.advance_some(Target::Time(f64::MAX), steps)?;
             Ok((md.steps() * o.setup.n as u64) as f64)
         })?;
+        debug_assert_eq!(md.steps(), steps);
         ours.push(r);
         last = Some(md);
         if let Some(code) = o.vs {
