@@ -7,10 +7,10 @@
 use crate::collision::{minimum_image, pair_time, pair_time_within};
 #[cfg(target_arch = "x86_64")]
 use crate::kernels::{Avx2, Avx512};
-use crate::kernels::{Batch, Kernels, Portable};
+use crate::kernels::{Batch, Frame, Kernels, Portable};
 use crate::state::{EdEngine, Strategy};
 use crate::types::{Body, Events, Pending, MAX_NEIGHBOURS, NONE, NO_SLOT};
-use hardsoft_core::{SimdPath, Vector};
+use hardsoft_core::SimdPath;
 
 impl<const D: usize> EdEngine<D> {
     /// Looks for the earliest collision of `i` with the particles of the
@@ -162,7 +162,8 @@ impl<const D: usize> EdEngine<D> {
         // between the chunks, so they overlap in the pipeline.
         // Slots past the end read `i` itself (r12 = 0: no contact).
         // SAFETY: `K` is the engine's path (see `scan`).
-        let times = unsafe { K::batch_times::<D, true>(&self.body, list, n, now, &xi, &vi, sigma, length) };
+        let frame = Frame { i: i as u32, now, xi, vi, sigma, length };
+        let times = unsafe { K::batch_times::<D, true>(&self.body, list, n, &frame) };
         let pending = |(t, l): (f64, usize)| match l {
             NO_SLOT => exit,
             l => Pending { time: t, partner: list[l], stamp: self.stamp[list[l] as usize] },
@@ -206,17 +207,6 @@ impl<const D: usize> EdEngine<D> {
     }
 }
 
-/// What a cell scan times its batches from: the particle `i`, now, at
-/// `xi` with `vi`.
-struct Frame<const D: usize> {
-    i: u32,
-    now: f64,
-    xi: Vector<D>,
-    vi: Vector<D>,
-    sigma: f64,
-    length: f64,
-}
-
 /// Times a cell scan's batch and ranks it after the events so far, then
 /// empties it. A function, not a closure, so that it inlines into the
 /// scan compiled for `K`'s instructions (a closure is a function of its
@@ -231,8 +221,7 @@ fn flush<K: Kernels, const D: usize>(
     second: &mut Pending,
 ) {
     // SAFETY: `K` is the engine's path (see `EdEngine::scan`).
-    let times =
-        unsafe { K::batch_times::<D, false>(body, &batch.lane, batch.len, f.now, &f.xi, &f.vi, f.sigma, f.length) };
+    let times = unsafe { K::batch_times::<D, false>(body, &batch.lane, batch.len, f) };
     // SAFETY: as above.
     let found = unsafe { K::earliest_two(&times, second.time) };
     let pending = |(t, l): (f64, usize)| {
@@ -266,37 +255,6 @@ pub(crate) fn rank(first: &mut Pending, second: &mut Pending, t: f64, j: u32, st
             *first = p;
         } else {
             *second = p;
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::types::NO_EVENT;
-
-    #[test]
-    fn earliest_two_is_ranking_in_order() {
-        let mut u = crate::collision::uniform(17);
-        for round in 0..20_000 {
-            // Few distinct values, so that ties are common; some never,
-            // some NaN, some beyond the horizon.
-            let times: [f64; MAX_NEIGHBOURS] = core::array::from_fn(|_| match (8.0 * (u() + 1.0)) as u32 {
-                0 => f64::INFINITY,
-                1 if round % 7 == 0 => f64::NAN,
-                k => f64::from(k % 5) * 0.5 + 1.0,
-            });
-            let horizon = 1.0 + 2.5 * (u() + 1.0) / 2.0;
-            let (mut first, mut second) = (Pending { time: horizon, partner: NONE, stamp: 0 }, NO_EVENT);
-            second.time = horizon;
-            let stamp = vec![0u32; MAX_NEIGHBOURS];
-            for (k, &t) in times.iter().enumerate() {
-                rank(&mut first, &mut second, t, k as u32, &stamp);
-            }
-            let slot = |p: Pending| if p.partner == NONE { NO_SLOT } else { p.partner as usize };
-            let expect = [(first.time, slot(first)), (second.time, slot(second))];
-            // SAFETY: the portable form runs anywhere.
-            assert_eq!(unsafe { Portable::earliest_two(&times, horizon) }, expect, "{times:?} before {horizon}");
         }
     }
 }

@@ -2,11 +2,10 @@
 //! eight bodies: the same operations in the same order as the portable
 //! form, so the same bits (no fused multiply-add: Rust fuses nothing).
 
-use super::Kernels;
+use super::{Frame, Kernels};
 use crate::collision::ROUND_OFF_APPROACH;
 use crate::types::{Body, LANES, MAX_NEIGHBOURS, NO_SLOT};
 use core::arch::x86_64::*;
-use hardsoft_core::Vector;
 
 /// AVX2 (run only where the CPU has it, from code compiled for it).
 pub(crate) struct Avx2;
@@ -22,15 +21,8 @@ pub(crate) struct Avx2;
 ///
 /// AVX2 as for [`Kernels`]; every row points at a body.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-unsafe fn four<const D: usize, const MIN_IMAGE: bool>(
-    rows: [*const f64; 4],
-    now: __m256d,
-    xi: &Vector<D>,
-    vi: &Vector<D>,
-    sigma: f64,
-    length: f64,
-) -> __m256d {
+unsafe fn four<const D: usize, const MIN_IMAGE: bool>(rows: [*const f64; 4], f: &Frame<D>) -> __m256d {
+    let Frame { now, xi, vi, sigma, length, .. } = *f;
     const {
         assert!(core::mem::offset_of!(Body<D>, x) == 0);
         assert!(core::mem::offset_of!(Body<D>, v) == 8 * D);
@@ -39,6 +31,7 @@ unsafe fn four<const D: usize, const MIN_IMAGE: bool>(
     // SAFETY: the caller's contract; each body holds 8 doubles' worth of
     // bytes (64), and the columns read are the first 2D + 2 ≤ 8.
     unsafe {
+        let now = _mm256_set1_pd(now);
         let zero = _mm256_setzero_pd();
         let mut col = [zero; 8];
         for q in 0..=D {
@@ -108,32 +101,44 @@ unsafe fn two_rows(a: *const f64, b: *const f64, at: usize) -> __m256d {
     unsafe { _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_loadu_pd(a.add(at))), _mm_loadu_pd(b.add(at))) }
 }
 
+/// The times of the first `4 quads` slots of `lane`, stored from `out`.
+///
+/// # Safety
+///
+/// AVX2 as for [`Kernels`]; `lane` has `4 quads` slots, each indexing a
+/// body, and `out` room for `4 quads` doubles.
+#[inline(always)]
+unsafe fn quads<const D: usize, const MIN_IMAGE: bool>(
+    body: &[Body<D>],
+    lane: &[u32],
+    quads: usize,
+    f: &Frame<D>,
+    out: *mut f64,
+) {
+    const { assert!(core::mem::size_of::<Body<D>>() == 64) };
+    let base = body.as_ptr();
+    for q in 0..quads {
+        // SAFETY: the caller's contract.
+        unsafe {
+            let row = |l: usize| base.add(lane[4 * q + l] as usize).cast::<f64>();
+            let t = four::<D, MIN_IMAGE>([row(0), row(1), row(2), row(3)], f);
+            _mm256_storeu_pd(out.add(4 * q), t);
+        }
+    }
+}
+
 impl Kernels for Avx2 {
     #[inline(always)]
     unsafe fn lane_times<const D: usize, const MIN_IMAGE: bool>(
         body: &[Body<D>],
         lane: &[u32; LANES],
-        now: f64,
-        xi: &Vector<D>,
-        vi: &Vector<D>,
-        sigma: f64,
-        length: f64,
+        f: &Frame<D>,
     ) -> [f64; LANES] {
         assert!(lane.iter().all(|&j| (j as usize) < body.len()));
         let mut out = [0.0; LANES];
         // SAFETY: the CPU has AVX2 and the caller is compiled for it (the
-        // contract of `Kernels`), and every index was just checked against
-        // the bodies (the gathers read them).
-        unsafe {
-            const { assert!(LANES == 8 && core::mem::size_of::<Body<D>>() == 64) };
-            let base = body.as_ptr();
-            let rows: [*const f64; LANES] = core::array::from_fn(|l| base.add(lane[l] as usize).cast::<f64>());
-            let now4 = _mm256_set1_pd(now);
-            let lo = four::<D, MIN_IMAGE>([rows[0], rows[1], rows[2], rows[3]], now4, xi, vi, sigma, length);
-            let hi = four::<D, MIN_IMAGE>([rows[4], rows[5], rows[6], rows[7]], now4, xi, vi, sigma, length);
-            _mm256_storeu_pd(out.as_mut_ptr(), lo);
-            _mm256_storeu_pd(out.as_mut_ptr().add(4), hi);
-        }
+        // contract of `Kernels`); every index was just checked.
+        unsafe { quads::<D, MIN_IMAGE>(body, lane, LANES / 4, f, out.as_mut_ptr()) };
         out
     }
 
@@ -144,29 +149,14 @@ impl Kernels for Avx2 {
         body: &[Body<D>],
         lane: &[u32; MAX_NEIGHBOURS],
         n: usize,
-        now: f64,
-        xi: &Vector<D>,
-        vi: &Vector<D>,
-        sigma: f64,
-        length: f64,
+        f: &Frame<D>,
     ) -> [f64; MAX_NEIGHBOURS] {
-        let quads = n.div_ceil(4);
         // All 32 slots (those past `n` hold valid indices too): a fixed-size
         // maximum the compiler vectorizes, no branch per slot.
         assert!((lane.iter().fold(0, |m, &j| m.max(j)) as usize) < body.len());
         let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
-        // SAFETY: the CPU has AVX2 and the caller is compiled for it (the
-        // contract of `Kernels`); every index read was just checked.
-        unsafe {
-            let base = body.as_ptr();
-            let now4 = _mm256_set1_pd(now);
-            for q in 0..quads {
-                let row = |l: usize| base.add(lane[4 * q + l] as usize).cast::<f64>();
-                let rows = [row(0), row(1), row(2), row(3)];
-                let t = four::<D, MIN_IMAGE>(rows, now4, xi, vi, sigma, length);
-                _mm256_storeu_pd(times.as_mut_ptr().add(4 * q), t);
-            }
-        }
+        // SAFETY: as in `lane_times`.
+        unsafe { quads::<D, MIN_IMAGE>(body, lane, n.div_ceil(4), f, times.as_mut_ptr()) };
         times
     }
 

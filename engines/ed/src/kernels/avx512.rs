@@ -1,11 +1,10 @@
 //! The kernels in AVX-512 registers, eight lanes: the same operations in
 //! the same order as the portable form, so the same bits.
 
-use super::Kernels;
+use super::{Frame, Kernels};
 use crate::collision::ROUND_OFF_APPROACH;
 use crate::types::{Body, LANES, MAX_NEIGHBOURS, NO_SLOT};
 use core::arch::x86_64::*;
-use hardsoft_core::Vector;
 
 /// AVX-512F (run only where the CPU has it, from code compiled for it).
 pub(crate) struct Avx512;
@@ -19,12 +18,9 @@ impl Kernels for Avx512 {
     unsafe fn lane_times<const D: usize, const MIN_IMAGE: bool>(
         body: &[Body<D>],
         lane: &[u32; LANES],
-        now: f64,
-        xi: &Vector<D>,
-        vi: &Vector<D>,
-        sigma: f64,
-        length: f64,
+        f: &Frame<D>,
     ) -> [f64; LANES] {
+        let Frame { now, xi, vi, sigma, length, .. } = *f;
         assert!(lane.iter().all(|&j| (j as usize) < body.len()));
         let mut out = [0.0; LANES];
         // SAFETY: the CPU has AVX-512F and the caller is compiled for it (the

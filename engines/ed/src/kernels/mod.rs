@@ -31,8 +31,9 @@ pub(crate) use portable::Portable;
 /// ([`hardsoft_core::SimdPath::supported`]), and from code compiled with
 /// them enabled (a `#[target_feature]` function they inline into).
 pub(crate) trait Kernels {
-    /// The contact times (absolute, `∞` for none) of the particle at `xi`
-    /// now with velocity `vi`, with the `LANES` bodies `lane`: each body
+    /// The contact times (absolute, `∞` for none) of the scanning particle
+    /// (at `f.xi` at `f.now`, with velocity `f.vi`) with the `LANES` bodies
+    /// `lane`: each body
     /// moved to now, `r12 = x_j − x_i` at the nearest image, and
     /// [`pair_times_or_inf`](crate::collision::pair_times_or_inf). With
     /// `MIN_IMAGE` (lists) the separation is folded, `minimum_image(x_j −
@@ -45,15 +46,10 @@ pub(crate) trait Kernels {
     /// # Safety
     ///
     /// See [`Kernels`]; every `lane` index is checked against `body`.
-    #[allow(clippy::too_many_arguments)]
     unsafe fn lane_times<const D: usize, const MIN_IMAGE: bool>(
         body: &[Body<D>],
         lane: &[u32; LANES],
-        now: f64,
-        xi: &Vector<D>,
-        vi: &Vector<D>,
-        sigma: f64,
-        length: f64,
+        f: &Frame<D>,
     ) -> [f64; LANES];
 
     /// The contact times of the first `n` slots of `lane` ([`Self::lane_times`]),
@@ -65,22 +61,17 @@ pub(crate) trait Kernels {
     ///
     /// See [`Kernels`].
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     unsafe fn batch_times<const D: usize, const MIN_IMAGE: bool>(
         body: &[Body<D>],
         lane: &[u32; MAX_NEIGHBOURS],
         n: usize,
-        now: f64,
-        xi: &Vector<D>,
-        vi: &Vector<D>,
-        sigma: f64,
-        length: f64,
+        f: &Frame<D>,
     ) -> [f64; MAX_NEIGHBOURS] {
         let mut times = [f64::INFINITY; MAX_NEIGHBOURS];
         for start in (0..n.div_ceil(LANES)).map(|c| c * LANES) {
             let eight: &[u32; LANES] = lane[start..start + LANES].try_into().unwrap();
             // SAFETY: the caller's contract.
-            let t = unsafe { Self::lane_times::<D, MIN_IMAGE>(body, eight, now, xi, vi, sigma, length) };
+            let t = unsafe { Self::lane_times::<D, MIN_IMAGE>(body, eight, f) };
             times[start..start + LANES].copy_from_slice(&t);
         }
         times
@@ -96,6 +87,19 @@ pub(crate) trait Kernels {
     unsafe fn earliest_two(times: &[f64; MAX_NEIGHBOURS], horizon: f64) -> [(f64, usize); 2];
 }
 
+/// What a scan times its candidates from: the particle `i` at `xi` with
+/// velocity `vi` at time `now`, contact at distance `sigma`, in a box of
+/// side `length`.
+#[derive(Clone, Copy)]
+pub(crate) struct Frame<const D: usize> {
+    pub(crate) i: u32,
+    pub(crate) now: f64,
+    pub(crate) xi: Vector<D>,
+    pub(crate) vi: Vector<D>,
+    pub(crate) sigma: f64,
+    pub(crate) length: f64,
+}
+
 /// Candidates of a cell scan gathered for [`Kernels::lane_times`] (which
 /// finds each one's image from its position).
 pub(crate) struct Batch {
@@ -107,7 +111,8 @@ pub(crate) struct Batch {
 mod tests {
     use super::*;
     use crate::collision::{minimum_image, pair_time_or_inf};
-    use crate::types::{Body, LANES, NONE};
+    use crate::scan::rank;
+    use crate::types::{Body, Pending, LANES, NONE, NO_EVENT, NO_SLOT};
     use hardsoft_core::{SimdPath, Vector};
 
     /// Runs `check::<K>` for the kernels `K` of every path this CPU has.
@@ -127,61 +132,65 @@ mod tests {
         };
     }
 
+    /// `n` bodies anywhere in `[0, spread)` per axis, velocities in
+    /// `(−1, 1)`, each at its own clock in `(−clock, clock)`.
+    fn bodies<const D: usize>(u: &mut impl FnMut() -> f64, n: usize, spread: f64, clock: f64) -> Vec<Body<D>> {
+        (0..n)
+            .map(|k| Body {
+                x: Vector::<D>::from_fn(|_, _| spread * u().abs()),
+                v: Vector::<D>::from_fn(|_, _| u()),
+                t: clock * u(),
+                next: NONE,
+                cell: k as u32,
+            })
+            .collect()
+    }
+
+    /// The scanning particle `i` of `body` at `now`.
+    fn frame<const D: usize>(body: &[Body<D>], i: usize, now: f64, length: f64) -> Frame<D> {
+        let b = &body[i];
+        Frame { i: i as u32, now, xi: b.x + b.v * (now - b.t), vi: b.v, sigma: 1.0, length }
+    }
+
     #[test]
     fn lane_times_are_the_pair_times_to_the_bit_on_every_path() {
         on_every_path!(lane_times_case);
     }
 
     fn lane_times_case<K: Kernels>(path: SimdPath) {
-        {
-            let mut u = crate::collision::uniform(13);
-            let length = 4.0;
-            let body: Vec<Body<3>> = (0..64)
-                .map(|k| Body {
-                    // Anywhere in the box, up to a box length off at their
-                    // own clock (so that the minimum image matters).
-                    x: Vector::<3>::from_fn(|_, _| 2.0 * length * u().abs()),
-                    v: Vector::<3>::from_fn(|_, _| u()),
-                    t: 0.3 * u(),
-                    next: NONE,
-                    cell: k,
-                })
-                .collect();
-            let (now, sigma) = (0.25, 1.0);
-            for round in 0..2000 {
-                let i = round % 64;
-                let b = &body[i];
-                let (xi, vi) = (b.x + b.v * (now - b.t), b.v);
-                let lane: [u32; LANES] = core::array::from_fn(|_| (32.0 * (u() + 1.0)) as u32);
-                // SAFETY: `K` is a path this CPU has.
-                let times = unsafe { K::lane_times::<3, true>(&body, &lane, now, &xi, &vi, sigma, length) };
-                for l in 0..LANES {
-                    let bj = &body[lane[l] as usize];
-                    let r12 = (bj.x + bj.v * (now - bj.t) - xi).map(|r| minimum_image(r, 0.5 * length, length));
-                    let t = now + pair_time_or_inf(&r12, &(bj.v - vi), sigma);
-                    assert_eq!(times[l].to_bits(), t.to_bits(), "{path}: lane {l} of {lane:?} from {i}");
-                }
+        let mut u = crate::collision::uniform(13);
+        let length = 4.0;
+        // Up to a box length off at their own clock, so that the minimum
+        // image matters.
+        let body = bodies::<3>(&mut u, 64, 2.0 * length, 0.3);
+        for round in 0..2000 {
+            let i = round % 64;
+            let f = frame(&body, i, 0.25, length);
+            let lane: [u32; LANES] = core::array::from_fn(|_| (32.0 * (u() + 1.0)) as u32);
+            // SAFETY: `K` is a path this CPU has.
+            let (folded, shifted) =
+                unsafe { (K::lane_times::<3, true>(&body, &lane, &f), K::lane_times::<3, false>(&body, &lane, &f)) };
+            for l in 0..LANES {
+                let bj = &body[lane[l] as usize];
+                let xj = bj.x + bj.v * (f.now - bj.t);
+                let r12 = (xj - f.xi).map(|r| minimum_image(r, 0.5 * length, length));
+                let t = f.now + pair_time_or_inf(&r12, &(bj.v - f.vi), f.sigma);
+                assert_eq!(folded[l].to_bits(), t.to_bits(), "{path}: lane {l} of {lane:?} from {i}");
                 // Cells: the own position shifted towards the body's image,
                 // as a scan shifting it per neighbour cell computes.
-                // SAFETY: as above.
-                let times = unsafe { K::lane_times::<3, false>(&body, &lane, now, &xi, &vi, sigma, length) };
-                for l in 0..LANES {
-                    let bj = &body[lane[l] as usize];
-                    let xj = bj.x + bj.v * (now - bj.t);
-                    let own = Vector::<3>::from_fn(|k, _| {
-                        let r = xj[k] - xi[k];
-                        let shift = if r > 0.5 * length {
-                            -length
-                        } else if r < -0.5 * length {
-                            length
-                        } else {
-                            0.0
-                        };
-                        xi[k] - shift
-                    });
-                    let t = now + pair_time_or_inf(&(xj - own), &(bj.v - vi), sigma);
-                    assert_eq!(times[l].to_bits(), t.to_bits(), "{path}: lane {l} of {lane:?} from {i}, shifted");
-                }
+                let own = Vector::<3>::from_fn(|k, _| {
+                    let r = xj[k] - f.xi[k];
+                    let shift = if r > 0.5 * length {
+                        -length
+                    } else if r < -0.5 * length {
+                        length
+                    } else {
+                        0.0
+                    };
+                    f.xi[k] - shift
+                });
+                let t = f.now + pair_time_or_inf(&(xj - own), &(bj.v - f.vi), f.sigma);
+                assert_eq!(shifted[l].to_bits(), t.to_bits(), "{path}: lane {l} of {lane:?} from {i}, shifted");
             }
         }
     }
@@ -194,29 +203,16 @@ mod tests {
     fn batch_times_case<K: Kernels>(path: SimdPath) {
         let mut u = crate::collision::uniform(29);
         let length = 5.0;
-        let body: Vec<Body<2>> = (0..40)
-            .map(|k| Body {
-                x: Vector::<2>::from_fn(|_, _| length * u().abs()),
-                v: Vector::<2>::from_fn(|_, _| u()),
-                t: 0.1 * u(),
-                next: NONE,
-                cell: k,
-            })
-            .collect();
+        let body = bodies::<2>(&mut u, 40, length, 0.1);
         for round in 0..3000 {
             let (i, n) = (round % 40, round % (MAX_NEIGHBOURS + 1));
-            let b = &body[i];
-            let (now, sigma) = (0.2, 1.0);
-            let (xi, vi) = (b.x + b.v * (now - b.t), b.v);
+            let f = frame(&body, i, 0.2, length);
             // Slots past `n` hold the particle itself, as lists and batches do.
             let lane: [u32; MAX_NEIGHBOURS] =
                 core::array::from_fn(|l| if l < n { (20.0 * (u() + 1.0)) as u32 } else { i as u32 });
             // SAFETY: `K` is a path this CPU has; the portable one runs anywhere.
             let (got, want) = unsafe {
-                (
-                    K::batch_times::<2, true>(&body, &lane, n, now, &xi, &vi, sigma, length),
-                    Portable::batch_times::<2, true>(&body, &lane, n, now, &xi, &vi, sigma, length),
-                )
+                (K::batch_times::<2, true>(&body, &lane, n, &f), Portable::batch_times::<2, true>(&body, &lane, n, &f))
             };
             assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{path}: {n} slots from {i}");
             assert!(got[n..].iter().all(|t| *t == f64::INFINITY), "{path}: a slot past {n} has a time");
@@ -229,24 +225,27 @@ mod tests {
     }
 
     fn earliest_two_case<K: Kernels>(path: SimdPath) {
-        {
-            let mut u = crate::collision::uniform(17);
-            for round in 0..20_000 {
-                // Few distinct values, so that ties are common; some never,
-                // some NaN, some beyond the horizon.
-                let times: [f64; MAX_NEIGHBOURS] = core::array::from_fn(|_| match (8.0 * (u() + 1.0)) as u32 {
-                    0 => f64::INFINITY,
-                    1 if round % 7 == 0 => f64::NAN,
-                    k => f64::from(k % 5) * 0.5 + 1.0,
-                });
-                let horizon = 1.0 + 2.5 * (u() + 1.0) / 2.0;
-                // The reference (itself held to ranking one by one in
-                // `scan.rs`).
-                // SAFETY: the portable form runs anywhere.
-                let expect = unsafe { Portable::earliest_two(&times, horizon) };
-                // SAFETY: `K` is a path this CPU has.
-                assert_eq!(unsafe { K::earliest_two(&times, horizon) }, expect, "{path}: {times:?} before {horizon}");
+        let mut u = crate::collision::uniform(17);
+        let stamp = vec![0u32; MAX_NEIGHBOURS];
+        for round in 0..20_000 {
+            // Few distinct values, so that ties are common; some never,
+            // some NaN, some beyond the horizon.
+            let times: [f64; MAX_NEIGHBOURS] = core::array::from_fn(|_| match (8.0 * (u() + 1.0)) as u32 {
+                0 => f64::INFINITY,
+                1 if round % 7 == 0 => f64::NAN,
+                k => f64::from(k % 5) * 0.5 + 1.0,
+            });
+            let horizon = 1.0 + 2.5 * (u() + 1.0) / 2.0;
+            // The reference: the scans' `rank`, one slot after the other.
+            let (mut first, mut second) =
+                (Pending { time: horizon, ..NO_EVENT }, Pending { time: horizon, ..NO_EVENT });
+            for (k, &t) in times.iter().enumerate() {
+                rank(&mut first, &mut second, t, k as u32, &stamp);
             }
+            let slot = |p: Pending| if p.partner == NONE { NO_SLOT } else { p.partner as usize };
+            let expect = [(first.time, slot(first)), (second.time, slot(second))];
+            // SAFETY: `K` is a path this CPU has.
+            assert_eq!(unsafe { K::earliest_two(&times, horizon) }, expect, "{path}: {times:?} before {horizon}");
         }
     }
 }

@@ -1,10 +1,9 @@
 //! The portable form of the kernels: the reference the others are tested
 //! against, and what a CPU without AVX2 (or another architecture) runs.
 
-use super::Kernels;
+use super::{Frame, Kernels};
 use crate::collision::{minimum_image, pair_times_or_inf};
 use crate::types::{Body, LANES, MAX_NEIGHBOURS, NO_SLOT};
-use hardsoft_core::Vector;
 
 /// Scalar code, one lane after the other.
 pub(crate) struct Portable;
@@ -14,12 +13,9 @@ impl Kernels for Portable {
     unsafe fn lane_times<const D: usize, const MIN_IMAGE: bool>(
         body: &[Body<D>],
         lane: &[u32; LANES],
-        now: f64,
-        xi: &Vector<D>,
-        vi: &Vector<D>,
-        sigma: f64,
-        length: f64,
+        f: &Frame<D>,
     ) -> [f64; LANES] {
+        let Frame { now, xi, vi, sigma, length, .. } = *f;
         let half = 0.5 * length;
         let mut r12 = [[0.0; LANES]; D];
         let mut v12 = [[0.0; LANES]; D];
