@@ -20,6 +20,8 @@ use hardsoft_core::{Engine, EngineError, SimdError, SimdPath, State, Target, Vec
 /// probability of order `RAPID_FRACTION` per collision.
 const RAPID_LIMIT: u16 = 1000;
 const RAPID_FRACTION: f64 = 1e-10;
+/// Collisions between updates of the collapse guard's time scale (at least).
+const RAPID_UPDATE: u64 = 4096;
 
 impl<const D: usize> EdEngine<D> {
     pub fn new(state: &State<D>, config: EdConfig) -> Result<Self, EngineError> {
@@ -365,6 +367,7 @@ impl<const D: usize> EdEngine<D> {
             return Ok(false);
         }
         self.queue.taken();
+        self.prefetch_upcoming();
         let Events([ev, next]) = self.events[i];
         // Earlier than the pending collision (or none): the crossing. At a
         // tie the collision goes first; its repredictions find the crossing
@@ -465,7 +468,13 @@ impl<const D: usize> EdEngine<D> {
                 return Err(self.collapse_error(i, j, t));
             }
         }
-        if self.counters.collisions.is_multiple_of(4096) {
+        // The free time behind `rapid_dt` (a sum over all particles) anew
+        // every 4096 collisions, or every N/2 (one per particle) in a large
+        // gas: it changes by a fraction per collision per particle, and at
+        // N = 256000 the sum every 4096 took 11 % of the run. Only the
+        // collapse guard reads it.
+        let every = RAPID_UPDATE.max(self.body.len() as u64 / 2);
+        if self.history && self.counters.collisions.is_multiple_of(every) {
             self.update_rapid_dt();
         }
         if self.ncell == 1 && self.strategy == Strategy::Cells {

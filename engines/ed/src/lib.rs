@@ -14,6 +14,7 @@ pub mod init;
 mod kernels;
 mod lists;
 mod permute;
+mod prefetch;
 pub mod queue;
 mod reorder;
 mod scan;

@@ -305,6 +305,15 @@ impl Calendar {
         self.current.sort_unstable();
     }
 
+    /// The particle of the `k`-th event after the smallest (`k ≥ 1`) when
+    /// the current bucket holds it: a hint of what comes next, for
+    /// prefetching (later updates may still reorder the bucket).
+    #[inline(always)]
+    pub fn upcoming(&self, k: usize) -> Option<usize> {
+        let n = self.current.len();
+        (n > k).then(|| self.current[n - 1 - k].1 as usize)
+    }
+
     /// Counts one event taken (for the width adaptation).
     #[inline(always)]
     pub fn taken(&mut self) {

@@ -242,6 +242,9 @@ struct Timed {
     work: f64,
 }
 
+// Out of line, so that a profiler can select the timed part alone
+// (`valgrind --tool=callgrind --toggle-collect='*bench::timed*'`).
+#[inline(never)]
 fn timed(f: impl FnOnce() -> anyhow::Result<f64>) -> anyhow::Result<Timed> {
     let (c0, w0) = (cpu_seconds(), Instant::now());
     let work = f()?;
