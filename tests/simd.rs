@@ -7,14 +7,11 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-/// 3D, ED (cells, ν = 0.25) and MD, TC, from a generated state.
-const DILUTE_3D: &str = r#"
-dim = 3
-particles = 500
-volume_fraction = 0.25
-restitution = 0.9
-seed = 21
-engines = ["ed", "md"]
+/// The scenes: 3D ED (cells, ν = 0.25) and MD with TC; 3D ED with
+/// neighbour lists (ν = 0.5, compressed to it) with TC; 2D ED with cells,
+/// clusters and snapshots; 2D dense (ν = 0.6, lists) and elastic.
+fn scenes() -> [(&'static str, String); 4] {
+    let dilute_3d = r#"engines = ["ed", "md"]
 [init]
 thermalize_collisions = 20
 [stop]
@@ -27,15 +24,7 @@ steps_per_contact = 20
 [output]
 samples = 30
 "#;
-
-/// 3D, ED with neighbour lists (ν = 0.5, compressed to it), TC.
-const DENSE_3D: &str = r#"
-dim = 3
-particles = 864
-volume_fraction = 0.5
-restitution = 0.95
-seed = 22
-engines = ["ed"]
+    let dense_3d = r#"engines = ["ed"]
 [init]
 thermalize_collisions = 20
 [stop]
@@ -45,36 +34,7 @@ tau_c0 = 0.01
 [output]
 samples = 20
 "#;
-
-/// 2D, ED with cells, clusters and snapshots.
-const CLUSTERS_2D: &str = r#"
-dim = 2
-particles = 2000
-volume_fraction = 0.25
-restitution = 0.8
-seed = 23
-engines = ["ed"]
-[init]
-thermalize_collisions = 20
-[stop]
-tau = 10.0
-[ed]
-tau_c0 = 0.01
-[observe]
-clusters = true
-[output]
-samples = 30
-snapshots = [5, 10]
-"#;
-
-/// 2D, dense (ν = 0.6, lists), elastic.
-const DENSE_2D: &str = r#"
-dim = 2
-particles = 1600
-volume_fraction = 0.6
-restitution = 1.0
-seed = 24
-engines = ["ed"]
+    let dense_2d = r#"engines = ["ed"]
 [init]
 thermalize_collisions = 10
 [stop]
@@ -82,6 +42,13 @@ collisions = 30
 [output]
 samples = 20
 "#;
+    [
+        ("dilute-3d", common::scene(3, 500, 0.25, 0.9, 21, dilute_3d)),
+        ("dense-3d", common::scene(3, 864, 0.5, 0.95, 22, dense_3d)),
+        ("clusters-2d", common::clusters_2d(2000, 23, 10.0, "[5, 10]")),
+        ("dense-2d", common::scene(2, 1600, 0.6, 1.0, 24, dense_2d)),
+    ]
+}
 
 fn run(dir: &Path, scene: &str, path: &str) -> PathBuf {
     let out = dir.join(format!("{scene}-{path}"));
@@ -96,9 +63,7 @@ fn every_path_gives_the_same_bits() {
     let paths: Vec<&str> = hardsoft_core::SimdPath::available().iter().map(|p| p.name()).collect();
     assert!(paths.contains(&"portable"));
     let dir = tempfile::tempdir().unwrap();
-    for (name, scene) in
-        [("dilute-3d", DILUTE_3D), ("dense-3d", DENSE_3D), ("clusters-2d", CLUSTERS_2D), ("dense-2d", DENSE_2D)]
-    {
+    for (name, scene) in scenes() {
         std::fs::write(dir.path().join(format!("{name}.toml")), scene).unwrap();
         let reference = run(dir.path(), name, "portable");
         assert!(reference.join("ed.csv").is_file(), "{name}: no ed.csv");

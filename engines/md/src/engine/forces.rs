@@ -2,7 +2,7 @@
 //! [`super::threads`]) and the serial sum of `±F` in contact order.
 
 use super::data::MdEngine;
-use super::kernels::Tally;
+use super::kernels::{Search, Tally};
 use super::threads::search_blocks;
 use hardsoft_core::Vector;
 
@@ -12,17 +12,8 @@ impl<const D: usize> MdEngine<D> {
     pub(super) fn evaluate_forces(&mut self, stepping: bool) -> (Tally, f64) {
         let (x, v) = (if stepping { &self.x_next } else { &self.x }, &self.v);
         let simd = self.simd;
-        let tally = search_blocks(
-            simd,
-            &self.pair,
-            &self.builder.shifts,
-            &self.pairs,
-            x,
-            v,
-            &self.contacts,
-            &mut self.block_contacts,
-            &mut self.contacts_next,
-        );
+        let search = Search { simd, pf: &self.pair, shifts: &self.builder.shifts, x, v, prev: &self.contacts };
+        let tally = search_blocks(&search, &self.pairs, &mut self.block_contacts, &mut self.contacts_next);
         // Newton's third law and Σ δ², in contact order: the same sums for
         // any split of the contact search.
         let (contacts, f) = (&self.contacts_next, &mut self.f_next);

@@ -3,7 +3,7 @@
 //! undone so that the engine keeps showing the last good one.
 
 use super::data::MdEngine;
-use super::kernels::{finite, kick, Flags};
+use super::kernels::{finite, kick, Drift, Flags};
 use super::threads::drift_blocks;
 use hardsoft_core::EngineError;
 
@@ -43,7 +43,8 @@ impl<const D: usize> MdEngine<D> {
         // contact at the last step feel a force; the others keep v (v +
         // dtfm·0 = v, up to the sign of a zero component).
         let dtfm = self.dtfm;
-        let bad_kick = kick(self.simd, &self.contacts, &mut self.touching, &mut self.v, &self.f, dtfm, &mut self.undo);
+        let (simd, undo) = (self.simd, &mut self.undo);
+        let bad_kick = simd.run(|| kick(&self.contacts, &mut self.touching, &mut self.v, &self.f, dtfm, undo));
         let flags = self.initial_integrate(0.25 * self.skin * self.skin);
         if flags.bad || bad_kick {
             if let Some(i) = (0..n).find(|&i| !(finite(&self.x_next[i]) && finite(&self.v[i]))) {
@@ -60,7 +61,7 @@ impl<const D: usize> MdEngine<D> {
         // 4. final_integrate: v += dtfm·f, again only where a force acts.
         // Forces were checked finite, so only an overflow can make a
         // velocity non-finite.
-        if kick(self.simd, &self.contacts_next, &mut self.touching, &mut self.v, &self.f_next, dtfm, &mut self.undo) {
+        if simd.run(|| kick(&self.contacts_next, &mut self.touching, &mut self.v, &self.f_next, dtfm, &mut self.undo)) {
             if let Some(i) = (0..n).find(|&i| !finite(&self.v[i])) {
                 return Err(self.diagnose_nonfinite(i, "velocity", &self.x_next[i], &self.v[i]));
             }
@@ -75,7 +76,8 @@ impl<const D: usize> MdEngine<D> {
     /// current rayon pool when there are several).
     fn initial_integrate(&mut self, far_sq: f64) -> Flags {
         let n = self.x.len();
-        let (x, v, xb) = (&self.x[..n], &self.v[..n], &self.x_build[..n]);
-        drift_blocks(self.simd, x, v, xb, &mut self.x_next[..n], self.dt, far_sq)
+        let drift =
+            Drift { simd: self.simd, x: &self.x[..n], v: &self.v[..n], xb: &self.x_build[..n], dt: self.dt, far_sq };
+        drift_blocks(&drift, &mut self.x_next[..n])
     }
 }

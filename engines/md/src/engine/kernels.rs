@@ -115,88 +115,71 @@ pub(super) fn finite<const D: usize>(a: &Vector<D>) -> bool {
     a.iter().fold(true, |ok, c| ok & c.is_finite())
 }
 
-/// Appends the open contacts among `pairs` (global indices from `first`) to
-/// `out`, in pair order. `prev` are the contacts of the last good step,
-/// sorted by pair index: a contact not among them has just opened. Reads
-/// only shared data, so blocks of pairs can run in parallel and their
-/// outputs be concatenated in block order.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn find_contacts<const D: usize>(
-    simd: SimdPath,
-    pf: &PairForce,
-    shifts: &[Vector<D>],
-    pairs: &[Pair],
-    first: usize,
-    x: &[Vector<D>],
-    v: &[Vector<D>],
-    prev: &[Contact<D>],
-    out: &mut Vec<Contact<D>>,
-) -> Tally {
-    simd.run(|| find_contacts_in(pf, shifts, pairs, first, x, v, prev, out))
+/// What the contact search of a step reads: the pair force, the shifts of
+/// the images, positions and velocities, and `prev`, the contacts of the
+/// last good step, sorted by pair index (a contact not among them has just
+/// opened); and the SIMD path it runs on. Only shared data, so blocks of
+/// pairs can run in parallel and their outputs be concatenated in block
+/// order.
+pub(super) struct Search<'a, const D: usize> {
+    pub(super) simd: SimdPath,
+    pub(super) pf: &'a PairForce,
+    pub(super) shifts: &'a [Vector<D>],
+    pub(super) x: &'a [Vector<D>],
+    pub(super) v: &'a [Vector<D>],
+    pub(super) prev: &'a [Contact<D>],
 }
 
-/// [`find_contacts`], inlined into the code of a path.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn find_contacts_in<const D: usize>(
-    pf: &PairForce,
-    shifts: &[Vector<D>],
-    pairs: &[Pair],
-    first: usize,
-    x: &[Vector<D>],
-    v: &[Vector<D>],
-    prev: &[Contact<D>],
-    out: &mut Vec<Contact<D>>,
-) -> Tally {
-    let mut t = Tally::EMPTY;
-    let mut k = prev.partition_point(|c| (c.pair as usize) < first);
-    for (p, pair) in pairs.iter().enumerate() {
-        let (i, j) = (pair.i as usize, pair.j() as usize);
-        let del = x[i] - (x[j] + shifts[pair.shift()]);
-        let rsq = dot(&del, &del);
-        if rsq < pf.sigma_sq {
-            let (ccel, overlap) = pf.ccel(&del, rsq, &(v[i] - v[j]));
-            let force = del * ccel;
-            let index = (first + p) as u32;
-            while k < prev.len() && prev[k].pair < index {
-                k += 1;
-            }
-            let opened = !(k < prev.len() && prev[k].pair == index);
-            let (i, j) = (i as u32, j as u32);
-            out.push(Contact { pair: index, i, j, force, overlap, opened });
-            t.opened += u64::from(opened);
-            if overlap > t.worst {
-                t.worst = overlap;
-                t.worst_pair = (i, j);
-            }
-            if t.bad_force.is_none() && !finite(&force) {
-                t.bad_force = Some((i, j));
+impl<const D: usize> Search<'_, D> {
+    /// Appends the open contacts among `pairs` (global indices from
+    /// `first`) to `out`, in pair order.
+    pub(super) fn block(&self, pairs: &[Pair], first: usize, out: &mut Vec<Contact<D>>) -> Tally {
+        self.simd.run(|| self.block_in(pairs, first, out))
+    }
+
+    /// The search over all `pairs`, block by block (serially here; see
+    /// [`super::threads::PAIR_BLOCK`]), into `out`.
+    pub(super) fn serial(&self, pairs: &[Pair], out: &mut Vec<Contact<D>>, block: usize) -> Tally {
+        out.clear();
+        let mut tally = Tally::EMPTY;
+        for (b, chunk) in pairs.chunks(block).enumerate() {
+            tally.absorb(&self.block(chunk, b * block, out));
+        }
+        tally
+    }
+
+    /// [`Self::block`], inlined into the code of a path.
+    #[inline(always)]
+    fn block_in(&self, pairs: &[Pair], first: usize, out: &mut Vec<Contact<D>>) -> Tally {
+        let Search { pf, shifts, x, v, prev, .. } = *self;
+        let mut t = Tally::EMPTY;
+        let mut k = prev.partition_point(|c| (c.pair as usize) < first);
+        for (p, pair) in pairs.iter().enumerate() {
+            let (i, j) = (pair.i as usize, pair.j() as usize);
+            let del = x[i] - (x[j] + shifts[pair.shift()]);
+            let rsq = dot(&del, &del);
+            if rsq < pf.sigma_sq {
+                let (ccel, overlap) = pf.ccel(&del, rsq, &(v[i] - v[j]));
+                let force = del * ccel;
+                let index = (first + p) as u32;
+                while k < prev.len() && prev[k].pair < index {
+                    k += 1;
+                }
+                let opened = !(k < prev.len() && prev[k].pair == index);
+                let (i, j) = (i as u32, j as u32);
+                out.push(Contact { pair: index, i, j, force, overlap, opened });
+                t.opened += u64::from(opened);
+                if overlap > t.worst {
+                    t.worst = overlap;
+                    t.worst_pair = (i, j);
+                }
+                if t.bad_force.is_none() && !finite(&force) {
+                    t.bad_force = Some((i, j));
+                }
             }
         }
+        t
     }
-    t
-}
-
-/// The contact search over all pairs, block by block (serially here; see
-/// [`super::threads::PAIR_BLOCK`]), into `out`.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn search_contacts<const D: usize>(
-    simd: SimdPath,
-    pf: &PairForce,
-    shifts: &[Vector<D>],
-    pairs: &[Pair],
-    x: &[Vector<D>],
-    v: &[Vector<D>],
-    prev: &[Contact<D>],
-    out: &mut Vec<Contact<D>>,
-    block: usize,
-) -> Tally {
-    out.clear();
-    let mut tally = Tally::EMPTY;
-    for (b, chunk) in pairs.chunks(block).enumerate() {
-        tally.absorb(&find_contacts(simd, pf, shifts, chunk, b * block, x, v, prev, out));
-    }
-    tally
 }
 
 /// What step 1 found: a particle beyond half the skin, a non-finite
@@ -213,64 +196,52 @@ impl Flags {
     }
 }
 
-/// The drift of `initial_integrate` for one block, `x ← x + dt v` (v
-/// already kicked). A non-finite velocity makes the position non-finite
-/// too (dt > 0), and that makes the squared displacement non-finite: one
-/// test per particle. Flags instead of a running maximum or sum keep the
-/// loop free of a floating-point dependency chain.
-pub(super) fn drift<const D: usize>(
-    simd: SimdPath,
-    x: &[Vector<D>],
-    v: &[Vector<D>],
-    xb: &[Vector<D>],
-    xn: &mut [Vector<D>],
-    dt: f64,
-    far_sq: f64,
-) -> Flags {
-    simd.run(|| drift_in(x, v, xb, xn, dt, far_sq))
+/// The drift of `initial_integrate`, `x ← x + dt v` (v already kicked),
+/// into new positions, with the flags of step 1 against the build
+/// positions `xb`. A non-finite velocity makes the position non-finite too
+/// (dt > 0), and that makes the squared displacement non-finite: one test
+/// per particle. Flags instead of a running maximum or sum keep the loop
+/// free of a floating-point dependency chain.
+pub(super) struct Drift<'a, const D: usize> {
+    pub(super) simd: SimdPath,
+    pub(super) x: &'a [Vector<D>],
+    pub(super) v: &'a [Vector<D>],
+    pub(super) xb: &'a [Vector<D>],
+    pub(super) dt: f64,
+    pub(super) far_sq: f64,
 }
 
-/// [`drift`], inlined into the code of a path.
-#[inline(always)]
-fn drift_in<const D: usize>(
-    x: &[Vector<D>],
-    v: &[Vector<D>],
-    xb: &[Vector<D>],
-    xn: &mut [Vector<D>],
-    dt: f64,
-    far_sq: f64,
-) -> Flags {
-    let (mut far, mut bad) = (false, false);
-    for i in 0..xn.len() {
-        let xh = x[i] + v[i] * dt;
-        xn[i] = xh;
-        let d = xh - xb[i];
-        let d2 = dot(&d, &d);
-        far |= d2 > far_sq;
-        bad |= !d2.is_finite();
+impl<const D: usize> Drift<'_, D> {
+    /// The new positions `xn` of the particles from `first` on.
+    pub(super) fn block(&self, first: usize, xn: &mut [Vector<D>]) -> Flags {
+        self.simd.run(|| self.block_in(first, xn))
     }
-    Flags { far, bad }
+
+    /// [`Self::block`], inlined into the code of a path.
+    #[inline(always)]
+    fn block_in(&self, first: usize, xn: &mut [Vector<D>]) -> Flags {
+        let r = first..first + xn.len();
+        let (x, v, xb) = (&self.x[r.clone()], &self.v[r.clone()], &self.xb[r]);
+        let (mut far, mut bad) = (false, false);
+        for i in 0..xn.len() {
+            let xh = x[i] + v[i] * self.dt;
+            xn[i] = xh;
+            let d = xh - xb[i];
+            let d2 = dot(&d, &d);
+            far |= d2 > self.far_sq;
+            bad |= !d2.is_finite();
+        }
+        Flags { far, bad }
+    }
 }
 
 /// The half kick `v ← v + dtfm·f` of `fix nve` for the particles of
 /// `contacts` (each once), logging the old velocities in `undo`. Returns
 /// whether a new velocity is not finite. `touching` is zero on entry and
-/// on return.
-pub(super) fn kick<const D: usize>(
-    simd: SimdPath,
-    contacts: &[Contact<D>],
-    touching: &mut [u32],
-    v: &mut [Vector<D>],
-    f: &[Vector<D>],
-    dtfm: f64,
-    undo: &mut Vec<(u32, Vector<D>)>,
-) -> bool {
-    simd.run(|| kick_in(contacts, touching, v, f, dtfm, undo))
-}
-
-/// [`kick`], inlined into the code of a path.
+/// on return. Inlined: the caller runs it on its SIMD path
+/// (`SimdPath::run`).
 #[inline(always)]
-fn kick_in<const D: usize>(
+pub(super) fn kick<const D: usize>(
     contacts: &[Contact<D>],
     touching: &mut [u32],
     v: &mut [Vector<D>],

@@ -379,7 +379,7 @@ impl<const D: usize> Engine<D> for MdEngine<D> {
 
 #[cfg(test)]
 mod tests {
-    use super::kernels::{find_contacts, search_contacts, Contact, Tally};
+    use super::kernels::{Contact, Search, Tally};
     use super::threads::PAIR_BLOCK;
     use super::*;
     use hardsoft_core::lattice;
@@ -394,34 +394,16 @@ mod tests {
         let mut md = MdEngine::new(&state, cfg).unwrap();
         md.advance(Target::Time(2.0)).unwrap();
         assert!(md.open_contacts() > 20);
+        let s =
+            Search { simd: md.simd, pf: &md.pair, shifts: &md.builder.shifts, x: &md.x, v: &md.v, prev: &md.contacts };
         let search = |block: usize| {
             let mut out = Vec::new();
-            let t = search_contacts(
-                md.simd,
-                &md.pair,
-                &md.builder.shifts,
-                &md.pairs,
-                &md.x,
-                &md.v,
-                &md.contacts,
-                &mut out,
-                block,
-            );
+            let t = s.serial(&md.pairs, &mut out, block);
             let mut parts: Vec<Contact<3>> = Vec::new();
             let mut combined = Tally::EMPTY;
             for (b, chunk) in md.pairs.chunks(block).enumerate() {
                 let mut own = Vec::new();
-                combined.absorb(&find_contacts(
-                    md.simd,
-                    &md.pair,
-                    &md.builder.shifts,
-                    chunk,
-                    b * block,
-                    &md.x,
-                    &md.v,
-                    &md.contacts,
-                    &mut own,
-                ));
+                combined.absorb(&s.block(chunk, b * block, &mut own));
                 parts.extend(own);
             }
             let bits = |c: &[Contact<3>]| -> Vec<(u32, u32, u32, [u64; 3], u64, bool)> {

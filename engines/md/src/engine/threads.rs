@@ -9,10 +9,10 @@
 //! serially. (The list build itself splits its cells the same way, in
 //! `neighbour.rs`.)
 
-use super::kernels::{dot, drift, find_contacts, search_contacts, Contact, Flags, PairForce, Tally};
+use super::kernels::{dot, Contact, Drift, Flags, Search, Tally};
 use crate::neighbour::Pair;
 use crate::team::{for_each_mut, parallel};
-use hardsoft_core::{PeriodicBox, SimdPath, Vector};
+use hardsoft_core::{PeriodicBox, Vector};
 
 /// Pairs per block of the contact search. A parallel search runs blocks
 /// on threads, each into its own contact buffer, and concatenates the
@@ -26,27 +26,15 @@ pub(super) const PAIR_BLOCK: usize = 4096;
 pub(super) const PARTICLE_BLOCK: usize = 8192;
 
 /// The drift of step 1 into `xn`, in blocks of particles (on the current
-/// rayon pool when there are several); see [`drift`].
-pub(super) fn drift_blocks<const D: usize>(
-    simd: SimdPath,
-    x: &[Vector<D>],
-    v: &[Vector<D>],
-    xb: &[Vector<D>],
-    xn: &mut [Vector<D>],
-    dt: f64,
-    far_sq: f64,
-) -> Flags {
-    let n = xn.len();
+/// rayon pool when there are several); see [`Drift`].
+pub(super) fn drift_blocks<const D: usize>(d: &Drift<'_, D>, xn: &mut [Vector<D>]) -> Flags {
     let b = PARTICLE_BLOCK;
-    if parallel(n.div_ceil(b)) {
+    if parallel(xn.len().div_ceil(b)) {
         let mut parts: Vec<(&mut [Vector<D>], Flags)> = xn.chunks_mut(b).map(|c| (c, Flags::default())).collect();
-        for_each_mut(&mut parts, |k, (xn, flags)| {
-            let r = k * b..k * b + xn.len();
-            *flags = drift(simd, &x[r.clone()], &v[r.clone()], &xb[r], xn, dt, far_sq);
-        });
+        for_each_mut(&mut parts, |k, (xn, flags)| *flags = d.block(k * b, xn));
         parts.iter().fold(Flags::default(), |a, p| a.or(p.1))
     } else {
-        drift(simd, x, v, xb, xn, dt, far_sq)
+        d.block(0, xn)
     }
 }
 
@@ -87,15 +75,9 @@ pub(super) fn wrap_blocks<const D: usize>(
 /// [`PAIR_BLOCK`] pairs: on the current rayon pool each block into its own
 /// buffer of `block_contacts`, concatenated in block order, which gives the
 /// same contact list as the serial search.
-#[allow(clippy::too_many_arguments)]
 pub(super) fn search_blocks<const D: usize>(
-    simd: SimdPath,
-    pf: &PairForce,
-    shifts: &[Vector<D>],
+    s: &Search<'_, D>,
     pairs: &[Pair],
-    x: &[Vector<D>],
-    v: &[Vector<D>],
-    prev: &[Contact<D>],
     block_contacts: &mut Vec<(Vec<Contact<D>>, Tally)>,
     out: &mut Vec<Contact<D>>,
 ) -> Tally {
@@ -105,7 +87,7 @@ pub(super) fn search_blocks<const D: usize>(
         for_each_mut(&mut block_contacts[..], |k, (out, tally)| {
             let chunk = &pairs[k * PAIR_BLOCK..((k + 1) * PAIR_BLOCK).min(pairs.len())];
             out.clear();
-            *tally = find_contacts(simd, pf, shifts, chunk, k * PAIR_BLOCK, x, v, prev, out);
+            *tally = s.block(chunk, k * PAIR_BLOCK, out);
         });
         out.clear();
         let mut tally = Tally::EMPTY;
@@ -115,6 +97,6 @@ pub(super) fn search_blocks<const D: usize>(
         }
         tally
     } else {
-        search_contacts(simd, pf, shifts, pairs, x, v, prev, out, PAIR_BLOCK)
+        s.serial(pairs, out, PAIR_BLOCK)
     }
 }
