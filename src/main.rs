@@ -89,15 +89,19 @@ enum Command {
         scene: Option<String>,
         /// Continue the interrupted run in DIR from its checkpoint (scene and
         /// options are the ones it was started with).
-        #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "out", "state", "force", "rerun_references"])]
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "out", "state", "frame", "force", "rerun_references"])]
         resume: Option<PathBuf>,
         /// Output folder [default: runs/<scene name>].
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Start from this initial-state file (written by `hardsoft init` or
-        /// an earlier run) instead of generating one.
+        /// Start from this file instead of generating a state: a state file
+        /// (written by `hardsoft init` or an earlier run), extended XYZ, a
+        /// LAMMPS data file or a LAMMPS/LIGGGHTS dump, recognised by content.
         #[arg(long)]
         state: Option<PathBuf>,
+        /// The frame of a multi-frame --state file, from 0 [default: the last].
+        #[arg(long, value_name = "K", requires = "state")]
+        frame: Option<usize>,
         /// Overwrite a folder that already holds a run.
         #[arg(long)]
         force: bool,
@@ -207,6 +211,13 @@ enum Command {
         /// File to write the state to.
         #[arg(long)]
         out: PathBuf,
+        /// Take the state from this file (extended XYZ, LAMMPS data or dump,
+        /// or a state file), checked against the scene, instead of generating it.
+        #[arg(long, value_name = "FILE")]
+        from: Option<PathBuf>,
+        /// The frame of a multi-frame --from file, from 0 [default: the last].
+        #[arg(long, value_name = "K", requires = "from")]
+        frame: Option<usize>,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -298,8 +309,8 @@ fn real_main() -> anyhow::Result<bool> {
     // A path the CPU lacks is refused before anything is written.
     hardsoft_core::SimdPath::chosen()?;
     match cli.command {
-        Command::Run { scene, resume, out, state, force, quiet, rerun_references } => {
-            run_command(scene, resume, out, state, force, quiet, rerun_references)
+        Command::Run { scene, resume, out, state, frame, force, quiet, rerun_references } => {
+            run_command(scene, resume, out, (state, frame), force, quiet, rerun_references)
         }
         Command::Reference { action: ReferenceAction::Record { scene, code, data, quiet } } => {
             let (name, s) = scenes::load(&scene)?;
@@ -358,9 +369,10 @@ fn real_main() -> anyhow::Result<bool> {
             );
             Ok(true)
         }
-        Command::Init { scene, out, quiet } => {
+        Command::Init { scene, out, from, frame, quiet } => {
             let (_, scene) = scenes::load(&scene)?;
-            let text = hardsoft_runner::state::initial_state_text(&scene, !quiet)?;
+            let source = from.map(|path| hardsoft_runner::state::StateSource { path, frame });
+            let text = hardsoft_runner::state::initial_state_text_from(&scene, source.as_ref(), !quiet)?;
             hardsoft_series::write_atomic(&out, text.as_bytes())
                 .with_context(|| format!("writing {}", out.display()))?;
             println!("wrote {} ({} particles, {}D)", out.display(), scene.particles, scene.dim);
@@ -374,7 +386,7 @@ fn run_command(
     scene: Option<String>,
     resume: Option<PathBuf>,
     out: Option<PathBuf>,
-    state: Option<PathBuf>,
+    (state, frame): (Option<PathBuf>, Option<usize>),
     force: bool,
     quiet: bool,
     rerun_references: bool,
@@ -385,8 +397,14 @@ fn run_command(
         (None, Some(scene)) => {
             let (name, scene) = scenes::load(&scene)?;
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&name));
-            let opts =
-                run::RunOptions { state, force, progress: !quiet, rerun_references, ..run::RunOptions::new(out) };
+            let opts = run::RunOptions {
+                state,
+                frame,
+                force,
+                progress: !quiet,
+                rerun_references,
+                ..run::RunOptions::new(out)
+            };
             run::run(&name, &scene, &opts)?
         }
         (None, None) => anyhow::bail!("give a SCENE, or --resume DIR"),

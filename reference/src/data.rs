@@ -6,6 +6,7 @@
 
 use super::{DeckParameters, ReferenceCode};
 use anyhow::{bail, Context};
+use hardsoft_core::import::{META_COMMENT, TIME_COMMENT};
 use hardsoft_core::State;
 use std::fmt::Write as _;
 
@@ -55,6 +56,13 @@ pub fn data_file<const D: usize>(code: ReferenceCode, state: &State<D>, p: &Deck
         digits17(p.density),
         digits17(state.time),
     );
+    // The state's own header, as comments LAMMPS skips and hardsoft reads
+    // back (`hardsoft run --state`): an exported state imports to the same
+    // state file.
+    for m in &state.meta {
+        let _ = writeln!(s, "{META_COMMENT}{}", m.replace('\n', " "));
+    }
+    let _ = writeln!(s, "{TIME_COMMENT}{:?}", state.time);
     s.push('\n');
     let _ = writeln!(s, "{n} atoms");
     let _ = writeln!(s, "1 atom types");

@@ -47,6 +47,7 @@ impl Runner {
         let opts = RunOptions {
             out: dir.clone(),
             state: None,
+            frame: None,
             force: true,
             progress: false,
             break_tc_rule: self.faults.break_tc_rule,

@@ -10,6 +10,7 @@ pub mod clusters;
 pub mod config;
 pub mod engine;
 pub mod geometry;
+pub mod import;
 pub mod lattice;
 pub mod scene;
 pub mod simd;

@@ -64,6 +64,13 @@ impl<const D: usize> State<D> {
     /// Largest overlap `σ − |r_ij|` over all pairs, in units of σ (negative
     /// when nothing touches). Uses a cell grid: O(N).
     pub fn max_overlap(&self) -> f64 {
+        self.worst_pair().map_or(f64::NEG_INFINITY, |(_, _, o)| o)
+    }
+
+    /// The pair `(i, j)`, `i < j`, of largest overlap `(σ − |r_ij|)/σ`, and
+    /// that overlap (negative when nothing touches); `None` for fewer than
+    /// two particles. Ties go to the pair found first (cell order).
+    pub fn worst_pair(&self) -> Option<(usize, usize, f64)> {
         let l = self.pbox.length;
         let ncell = ((l / self.diameter).floor() as usize).max(1);
         let ncell = if ncell < 3 { 1 } else { ncell };
@@ -84,7 +91,7 @@ impl<const D: usize> State<D> {
             next[i] = head[c];
             head[c] = i;
         }
-        let mut worst = f64::NEG_INFINITY;
+        let mut worst: Option<(usize, usize, f64)> = None;
         let offsets = neighbour_offsets::<D>(ncell);
         for (i, x) in wrapped.iter().enumerate() {
             let c = cell_of(x);
@@ -104,7 +111,10 @@ impl<const D: usize> State<D> {
                 while j != usize::MAX {
                     if j > i {
                         let d = self.pbox.minimum_image(wrapped[j] - x).norm();
-                        worst = worst.max((self.diameter - d) / self.diameter);
+                        let o = (self.diameter - d) / self.diameter;
+                        if worst.is_none_or(|(_, _, w)| o > w) {
+                            worst = Some((i, j, o));
+                        }
                     }
                     j = next[j];
                 }

@@ -4,9 +4,12 @@
 //! One frame: a line with the particle count, a comment line of
 //! `key=value` pairs, one line per particle. The comment line carries
 //! `Lattice="L 0 0 0 L 0 0 0 Lz"` (the three cell vectors, quoted),
-//! `Properties=species:S:1:pos:R:3:velo:R:3:collision_rate:R:1`
+//! `Properties=species:S:1:pos:R:3:velo:R:3:collision_rate:R:1:radius:R:1`
 //! (`name:type:columns` triplets; types `S` string, `R` real, `I` integer,
-//! `L` logical), `time=`, `tau=`, `pbc=`, and the diameter. Particles are
+//! `L` logical), `time=`, `tau=`, `pbc=`, and the diameter. The radius
+//! column (σ/2 for every particle) came last, after the others, so that
+//! OVITO and ASE draw and read the particle size without a global key;
+//! files written before it are still read. Particles are
 //! species `X` (the dummy element of ASE, which refuses names that are not
 //! chemical symbols; OVITO takes any name).
 //!
@@ -20,7 +23,10 @@ use crate::{State, Vector};
 use std::fmt::Write as _;
 
 /// The per-particle columns this project writes, in order.
-pub const PROPERTIES: &str = "species:S:1:pos:R:3:velo:R:3:collision_rate:R:1";
+pub const PROPERTIES: &str = "species:S:1:pos:R:3:velo:R:3:collision_rate:R:1:radius:R:1";
+
+/// The columns of files written before the radius column (still read).
+pub const PROPERTIES_WITHOUT_RADIUS: &str = "species:S:1:pos:R:3:velo:R:3:collision_rate:R:1";
 
 /// Species name of every particle.
 pub const SPECIES: &str = "X";
@@ -40,6 +46,8 @@ pub struct Snapshot {
     pub velocities: Vec<[f64; 3]>,
     /// Collisions per particle and unit time over the window before `time`.
     pub collision_rate: Vec<f64>,
+    /// Particle radii (σ/2; from `diameter` for a file without the column).
+    pub radius: Vec<f64>,
     /// Further `key=value` pairs of the comment line, in order.
     pub info: Vec<(String, String)>,
 }
@@ -85,6 +93,7 @@ impl Snapshot {
             positions: state.positions.iter().map(|x| to3(&state.pbox.wrap(*x))).collect(),
             velocities: state.velocities.iter().map(to3).collect(),
             collision_rate: collision_rate.to_vec(),
+            radius: vec![0.5 * state.diameter; state.len()],
             info: info.iter().map(|(k, v)| (k.to_string(), v.clone())).collect(),
         }
     }
@@ -99,10 +108,17 @@ impl Snapshot {
 
     /// The comment (second) line.
     pub fn comment_line(&self) -> String {
+        self.comment_line_with_time_key("time")
+    }
+
+    /// The comment line with the time under `time_key` (`time` in a
+    /// snapshot; `Time` in a trajectory frame, the key OVITO shows as the
+    /// frame's time).
+    pub fn comment_line_with_time_key(&self, time_key: &str) -> String {
         let lat: Vec<String> = self.lattice.iter().map(|x| format!("{x:?}")).collect();
         let pbc: Vec<&str> = self.pbc.iter().map(|&p| if p { "T" } else { "F" }).collect();
         let mut s = format!(
-            "Lattice=\"{}\" Properties={PROPERTIES} time={:?} tau={:?} pbc=\"{}\" diameter={:?}",
+            "Lattice=\"{}\" Properties={PROPERTIES} {time_key}={:?} tau={:?} pbc=\"{}\" diameter={:?}",
             lat.join(" "),
             self.time,
             self.tau,
@@ -117,26 +133,34 @@ impl Snapshot {
 
     /// The file text.
     pub fn to_text(&self) -> String {
-        let mut s = String::with_capacity(80 + self.len() * 160);
+        self.to_text_with_time_key("time")
+    }
+
+    /// The text of one frame with the time under `time_key` (see
+    /// [`Self::comment_line_with_time_key`]).
+    pub fn to_text_with_time_key(&self, time_key: &str) -> String {
+        let mut s = String::with_capacity(80 + self.len() * 180);
         let _ = writeln!(s, "{}", self.len());
-        let _ = writeln!(s, "{}", self.comment_line());
+        let _ = writeln!(s, "{}", self.comment_line_with_time_key(time_key));
         for i in 0..self.len() {
             let (x, v) = (self.positions[i], self.velocities[i]);
             let _ = writeln!(
                 s,
-                "{} {:?} {:?} {:?} {:?} {:?} {:?} {:?}",
-                self.species[i], x[0], x[1], x[2], v[0], v[1], v[2], self.collision_rate[i]
+                "{} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?}",
+                self.species[i], x[0], x[1], x[2], v[0], v[1], v[2], self.collision_rate[i], self.radius[i]
             );
         }
         s
     }
 
     /// Parses a file of this project (the first frame), checking the
-    /// `Properties` it declares.
+    /// `Properties` it declares (with or without the radius column).
     pub fn from_text(text: &str) -> Result<Self, XyzError> {
         let frame = Frame::parse(text)?;
-        let expected = parse_properties(PROPERTIES).expect("valid");
-        if frame.properties != expected {
+        let with_radius = parse_properties(PROPERTIES).expect("valid");
+        let without = parse_properties(PROPERTIES_WITHOUT_RADIUS).expect("valid");
+        let has_radius = frame.properties == with_radius;
+        if !has_radius && frame.properties != without {
             return Err(err(2, format!("Properties must be {PROPERTIES}")));
         }
         let get = |key: &str| frame.value(key).ok_or_else(|| err(2, format!("no `{key}=`")));
@@ -159,6 +183,7 @@ impl Snapshot {
             positions: Vec::with_capacity(frame.rows.len()),
             velocities: Vec::with_capacity(frame.rows.len()),
             collision_rate: Vec::with_capacity(frame.rows.len()),
+            radius: Vec::with_capacity(frame.rows.len()),
             info: frame.info.iter().filter(|(k, _)| !known.contains(&k.as_str())).cloned().collect(),
         };
         for (i, row) in frame.rows.iter().enumerate() {
@@ -168,6 +193,7 @@ impl Snapshot {
             s.positions.push([f(1)?, f(2)?, f(3)?]);
             s.velocities.push([f(4)?, f(5)?, f(6)?]);
             s.collision_rate.push(f(7)?);
+            s.radius.push(if has_radius { f(8)? } else { 0.5 * s.diameter });
         }
         Ok(s)
     }
@@ -275,26 +301,40 @@ pub fn parse_comment(line: &str) -> Result<Vec<(String, String)>, String> {
 }
 
 impl Frame {
+    /// The first frame of `text`.
     pub fn parse(text: &str) -> Result<Self, XyzError> {
-        let mut lines = text.lines();
-        let count_line = lines.next().ok_or_else(|| err(1, "empty file"))?;
+        let lines: Vec<&str> = text.lines().collect();
+        Self::parse_lines(&lines, 0)
+    }
+
+    /// The frame that starts at `lines[start]` (line numbers in errors count
+    /// from the start of the file). The declared count sizes nothing before
+    /// it is checked against the lines there are.
+    pub fn parse_lines(all: &[&str], start: usize) -> Result<Self, XyzError> {
+        let at = |i: usize| start + i + 1;
+        let mut lines = all.get(start..).unwrap_or(&[]).iter().copied();
+        let count_line = lines.next().ok_or_else(|| err(at(0), "empty file"))?;
         let n: usize =
-            count_line.trim().parse().map_err(|_| err(1, format!("`{count_line}` is not a particle count")))?;
-        let comment = lines.next().ok_or_else(|| err(2, "no comment line"))?;
-        let info = parse_comment(comment).map_err(|d| err(2, d))?;
+            count_line.trim().parse().map_err(|_| err(at(0), format!("`{count_line}` is not a particle count")))?;
+        let comment = lines.next().ok_or_else(|| err(at(1), "no comment line"))?;
+        let info = parse_comment(comment).map_err(|d| err(at(1), d))?;
         let props_text = info
             .iter()
             .find(|(k, _)| k.eq_ignore_ascii_case("Properties"))
             .map(|(_, v)| v.clone())
-            .ok_or_else(|| err(2, "no Properties="))?;
-        let properties = parse_properties(&props_text).map_err(|d| err(2, d))?;
+            .ok_or_else(|| err(at(1), "no Properties="))?;
+        let properties = parse_properties(&props_text).map_err(|d| err(at(1), d))?;
         let width: usize = properties.iter().map(|p| p.columns).sum();
+        let available = all.len().saturating_sub(start + 2);
+        if n > available {
+            return Err(err(all.len().max(1), format!("file ends after {available} of {n} particles")));
+        }
         let mut rows = Vec::with_capacity(n);
         for i in 0..n {
-            let line = lines.next().ok_or_else(|| err(i + 3, format!("file ends after {i} of {n} particles")))?;
+            let line = lines.next().ok_or_else(|| err(at(i + 2), format!("file ends after {i} of {n} particles")))?;
             let row: Vec<String> = line.split_whitespace().map(str::to_string).collect();
             if row.len() != width {
-                return Err(err(i + 3, format!("{} columns, Properties declares {width}", row.len())));
+                return Err(err(at(i + 2), format!("{} columns, Properties declares {width}", row.len())));
             }
             let mut c = 0;
             for p in &properties {
@@ -306,7 +346,7 @@ impl Frame {
                         _ => true,
                     };
                     if !ok {
-                        return Err(err(i + 3, format!("`{tok}` is not of type {} ({})", p.kind, p.name)));
+                        return Err(err(at(i + 2), format!("`{tok}` is not of type {} ({})", p.kind, p.name)));
                     }
                 }
                 c += p.columns;

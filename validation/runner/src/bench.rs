@@ -372,7 +372,7 @@ fn bench_dim<const D: usize>(o: &BenchOptions, mut scene: Scene) -> anyhow::Resu
         setup: BenchSetup { dim: D, ..o.setup.clone() },
         thermalize_binary_collisions: match prep {
             StateOrigin::Generated { thermalize_binary_collisions, .. } => Some(thermalize_binary_collisions),
-            StateOrigin::File { .. } => None,
+            StateOrigin::File { .. } | StateOrigin::Imported { .. } => None,
         },
         version: env!("CARGO_PKG_VERSION").to_string(),
         ..BenchResult::default()

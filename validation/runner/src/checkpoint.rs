@@ -68,6 +68,8 @@ pub struct RunIdentity {
     pub rerun_references: bool,
     pub break_tc_rule: bool,
     pub state: Option<PathBuf>,
+    /// The frame taken from a multi-frame `state` file.
+    pub frame: Option<usize>,
     pub build: String,
     /// The command that started the run (provenance of a resumed run).
     pub command_line: Vec<String>,
@@ -87,6 +89,10 @@ impl RunIdentity {
         e.bool(self.break_tc_rule);
         e.str(&self.state.as_ref().map(|p| p.display().to_string()).unwrap_or_default());
         e.strings(&self.command_line);
+        // Last and only when given, so a checkpoint without it reads as before.
+        if let Some(k) = self.frame {
+            e.usize(k);
+        }
         e
     }
 
@@ -117,6 +123,7 @@ impl RunIdentity {
         let break_tc_rule = d.bool().map_err(&err)?;
         let state = d.string().map_err(&err)?;
         let command_line = d.strings().map_err(&err)?;
+        let frame = if d.finish().is_ok() { None } else { Some(d.usize().map_err(&err)?) };
         d.finish().map_err(&err)?;
         Ok(Self {
             name,
@@ -124,6 +131,7 @@ impl RunIdentity {
             rerun_references,
             break_tc_rule,
             state: (!state.is_empty()).then(|| PathBuf::from(state)),
+            frame,
             build,
             command_line,
         })

@@ -5,6 +5,7 @@
 
 use crate::checkpoint::{load_table, save_table, Task};
 use crate::clusters::SpatialObserver;
+use crate::trajectory::TrajectoryWriter;
 use hardsoft_core::scene::EngineKind;
 use hardsoft_core::Scene;
 use hardsoft_core::{Checkpoint, CheckpointError, Dec, Enc, Engine, EngineError, Target};
@@ -76,6 +77,8 @@ pub struct Sampled<E, C> {
     pub error: Option<EngineError>,
     pub wall_s: f64,
     pub spatial: Option<serde_json::Value>,
+    /// The summary entry of the trajectory, when the scene asks for one.
+    pub trajectory: Option<serde_json::Value>,
 }
 
 /// Drives an engine (`kind`) over the sampling grid and collects the base
@@ -100,6 +103,10 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
     let pb = progress_bar(progress, scene.output.samples as u64, kind.name());
     let csv = &dir.join(format!("{}.csv", kind.name()));
     let mut spatial = SpatialObserver::new(scene, grid, dir, kind);
+    let mut traj = match grid {
+        Grid::Times(ts) => TrajectoryWriter::new(scene, ts.last().copied().unwrap_or(0.0), dir, kind)?,
+        Grid::Collisions(_) => None,
+    };
     let resumed = task.in_progress(|d| {
         let engine = E::load(d)?;
         let p = Progress::load(d)?;
@@ -107,8 +114,18 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
         if let Some(o) = spatial.as_mut() {
             o.load(d)?;
         }
+        if let Some(t) = traj.as_mut() {
+            t.load(d)?;
+        }
         Ok((engine, p, d.f64()?))
     })?;
+    if let Some(t) = &traj {
+        if resumed.is_some() {
+            t.restore_file()?;
+        } else {
+            t.start()?;
+        }
+    }
     let (mut engine, mut p, wall_before) = match resumed {
         Some(resumed) => resumed,
         None => {
@@ -132,25 +149,39 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
         Grid::Times(ts) => ts.iter().map(|&t| Target::Time(t)).collect(),
         Grid::Collisions(cs) => cs.iter().map(|&c| Target::Collisions(c)).collect(),
     };
-    let snapshot = |engine: &E, p: &Progress, columns: &C, spatial: &Option<SpatialObserver>| {
-        let mut e = Enc::new();
-        engine.save(&mut e);
-        p.save(&mut e);
-        columns.save(&mut e);
-        if let Some(o) = spatial {
-            o.save(&mut e);
-        }
-        e.f64(wall_before + t0.elapsed().as_secs_f64());
-        e
-    };
+    let snapshot =
+        |engine: &E, p: &Progress, columns: &C, spatial: &Option<SpatialObserver>, traj: &Option<TrajectoryWriter>| {
+            let mut e = Enc::new();
+            engine.save(&mut e);
+            p.save(&mut e);
+            columns.save(&mut e);
+            if let Some(o) = spatial {
+                o.save(&mut e);
+            }
+            if let Some(t) = traj {
+                t.save(&mut e);
+            }
+            e.f64(wall_before + t0.elapsed().as_secs_f64());
+            e
+        };
     let mut error = None;
     'grid: while p.next < targets.len() {
         let k = p.next;
         loop {
-            match engine.advance_some(targets[k], budget) {
+            // A trajectory frame due before (or at) this sample is reached first.
+            let frame = traj.as_ref().and_then(TrajectoryWriter::next_time).filter(|&f| match targets[k] {
+                Target::Time(tk) => f <= tk,
+                Target::Collisions(_) => false,
+            });
+            match engine.advance_some(frame.map_or(targets[k], Target::Time), budget) {
+                Ok(true) if frame.is_some() => {
+                    if let Some(t) = traj.as_mut() {
+                        t.write_frame::<D, E>(&engine, scene)?;
+                    }
+                }
                 Ok(true) => break,
                 Ok(false) => {
-                    if let Err(stop) = task.poll(|| snapshot(&engine, &p, &columns, &spatial)) {
+                    if let Err(stop) = task.poll(|| snapshot(&engine, &p, &columns, &spatial, &traj)) {
                         p.table.write(csv)?;
                         return Err(stop);
                     }
@@ -183,7 +214,7 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
         p.next = k + 1;
         pb.set_position(p.next as u64);
         if p.next < targets.len() {
-            if let Err(stop) = task.poll(|| snapshot(&engine, &p, &columns, &spatial)) {
+            if let Err(stop) = task.poll(|| snapshot(&engine, &p, &columns, &spatial, &traj)) {
                 p.table.write(csv)?;
                 return Err(stop);
             }
@@ -193,7 +224,8 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
     pb.finish_and_clear();
     p.table.write(csv)?;
     let spatial = spatial.map(SpatialObserver::finish).transpose()?;
-    Ok(Sampled { engine, columns, table: p.table, error, wall_s, spatial })
+    let trajectory = traj.map(TrajectoryWriter::finish).transpose()?;
+    Ok(Sampled { engine, columns, table: p.table, error, wall_s, spatial, trajectory })
 }
 
 /// An engine's summary, its series, and the error that stopped it, if any.

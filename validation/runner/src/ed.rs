@@ -96,7 +96,7 @@ pub fn run_ed<const D: usize>(
         prev_tc: 0,
     };
     let make = || Ok(EdEngine::new(state, config)?);
-    let Sampled { engine: ed, table, error, wall_s, spatial, .. } =
+    let Sampled { engine: ed, table, error, wall_s, spatial, trajectory, .. } =
         sample_series::<D, _, _>(make, columns, EngineKind::Ed, scene, grid, ED_BUDGET, progress, task, out)?;
     let c = ed.counters();
     let mut summary = EngineSummary::new(
@@ -114,6 +114,9 @@ pub fn run_ed<const D: usize>(
     );
     if let Some(o) = spatial {
         summary.extra.insert("spatial".into(), o);
+    }
+    if let Some(o) = trajectory {
+        summary.extra.insert("trajectory".into(), o);
     }
     Ok((summary, table, error))
 }

@@ -14,3 +14,4 @@ pub mod reference;
 pub mod run;
 pub mod state;
 pub mod stress;
+pub mod trajectory;

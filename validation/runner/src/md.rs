@@ -48,7 +48,7 @@ pub fn run_md<const D: usize>(
         check_step(md.contact_law(), config.dt, state.diameter)?;
         Ok(md)
     };
-    let Sampled { engine: md, table, error, wall_s: wall, spatial, .. } =
+    let Sampled { engine: md, table, error, wall_s: wall, spatial, trajectory, .. } =
         sample_series::<D, _, _>(make, MdColumns, EngineKind::Md, scene, grid, budget, progress, task, out)?;
     let law = *md.contact_law();
     let atom_steps = md.steps() as f64 * scene.particles as f64;
@@ -72,6 +72,9 @@ pub fn run_md<const D: usize>(
     );
     if let Some(o) = spatial {
         summary.extra.insert("spatial".into(), o);
+    }
+    if let Some(o) = trajectory {
+        summary.extra.insert("trajectory".into(), o);
     }
     if law.clamp() {
         // The clamp changes the outcome of a contact: report what it gives.

@@ -21,11 +21,19 @@ pub fn export(code: &str, scene: &Scene, out: &Path, state: Option<&Path>, progr
     if scene.md_contact_time().is_none() {
         bail!("the deck takes its contact law from [md]: give [md] contact_time or tau_c0");
     }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let options = reference_options(scene, code)?;
+    // The state first: a refused file leaves no folder behind.
     let deck = match scene.dim {
-        2 => reference::export::<2>(code, scene, &obtain_state::<2>(scene, state, progress)?.0, out, &options)?,
-        _ => reference::export::<3>(code, scene, &obtain_state::<3>(scene, state, progress)?.0, out, &options)?,
+        2 => {
+            let s = obtain_state::<2>(scene, state, progress)?.0;
+            create_dir(out)?;
+            reference::export::<2>(code, scene, &s, out, &options)?
+        }
+        _ => {
+            let s = obtain_state::<3>(scene, state, progress)?.0;
+            create_dir(out)?;
+            reference::export::<3>(code, scene, &s, out, &options)?
+        }
     };
     Ok(format!(
         "wrote {} and {}; run it with: cd {} && {}",
@@ -34,6 +42,10 @@ pub fn export(code: &str, scene: &Scene, out: &Path, state: Option<&Path>, progr
         out.display(),
         reference::shell_line(&deck.command)
     ))
+}
+
+fn create_dir(out: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
 }
 
 /// The `[lammps]` / `[liggghts]` keys as the adapter's options.

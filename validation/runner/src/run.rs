@@ -6,7 +6,7 @@ use crate::checkpoint::{load_table, save_table};
 use crate::driver::progress_bar;
 use crate::ed::run_ed;
 use crate::reference::{recorded_reference, recording, reference_options, run_reference};
-use crate::state::obtain_state;
+use crate::state::{obtain_state_from, StateSource};
 use anyhow::{bail, Context};
 use hardsoft_core::scene::Case;
 use hardsoft_core::scene::EngineKind;
@@ -25,8 +25,11 @@ use std::time::Instant;
 #[derive(Clone, Debug)]
 pub struct RunOptions {
     pub out: PathBuf,
-    /// Start from this state file instead of generating one.
+    /// Start from this file (a state file, extended XYZ, LAMMPS data or
+    /// dump) instead of generating one.
     pub state: Option<PathBuf>,
+    /// The frame of a multi-frame `state` file (from 0; the last when `None`).
+    pub frame: Option<usize>,
     /// Overwrite a folder that already holds a run.
     pub force: bool,
     /// Draw progress bars (only on a terminal).
@@ -49,6 +52,7 @@ impl RunOptions {
         Self {
             out: out.into(),
             state: None,
+            frame: None,
             force: false,
             progress: false,
             break_tc_rule: false,
@@ -78,6 +82,13 @@ pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunRe
     }
     // Memory and time: refused up front when they cannot fit.
     crate::limits::check(scene, rayon::current_num_threads())?;
+    // A starting configuration is checked before anything is written.
+    if let (Some(path), false) = (&opts.state, opts.resume) {
+        if scene.replicas > 1 {
+            bail!("--state gives one initial state, but the scene asks for replicas = {}", scene.replicas);
+        }
+        crate::state::check_source(scene, &StateSource { path: path.clone(), frame: opts.frame })?;
+    }
     prepare_folder(&opts.out, opts.force, opts.resume)?;
     let identity = RunIdentity {
         name: name.to_string(),
@@ -85,6 +96,7 @@ pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunRe
         rerun_references: opts.rerun_references,
         break_tc_rule: opts.break_tc_rule,
         state: opts.state.clone(),
+        frame: opts.frame,
         build: RunIdentity::this_build(),
         command_line: std::env::args().collect(),
     };
@@ -116,6 +128,7 @@ pub fn resume(out: &Path, progress: bool) -> anyhow::Result<RunResult> {
     let scene = Scene::from_toml(&id.scene_toml).context("the scene stored with the checkpoint")?;
     let opts = RunOptions {
         state: id.state.clone(),
+        frame: id.frame,
         progress,
         rerun_references: id.rerun_references,
         break_tc_rule: id.break_tc_rule,
@@ -266,8 +279,14 @@ fn initial_states<const D: usize>(scene: &Scene, opts: &RunOptions, ck: &Checkpo
             check_stop(out)?;
             let mut sk = scene.clone();
             sk.seed = scene.replica_seed(k);
-            let (state, info) = obtain_state::<D>(&sk, opts.state.as_deref(), opts.progress && m == 1)
-                .map_err(|e| if is_stopped(&e) { Interrupted { dir: out.clone() }.into() } else { e })?;
+            let source = opts.state.as_ref().map(|p| StateSource { path: p.clone(), frame: opts.frame });
+            let (state, info) = obtain_state_from::<D>(&sk, source.as_ref(), opts.progress && m == 1).map_err(|e| {
+                if is_stopped(&e) {
+                    Interrupted { dir: out.clone() }.into()
+                } else {
+                    e
+                }
+            })?;
             let text = state.to_text();
             std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
             write_atomic(&dir.join(STATE_FILE), text.as_bytes())?;

@@ -58,6 +58,28 @@ pub fn snapshot_times(scene: &Scene, t_stop: f64) -> Vec<f64> {
         .collect()
 }
 
+/// Simulated times of a trajectory's frames (`[output] trajectory`): `k ·
+/// every_t`, or `t(k · every_tau)` of Eq. (4), for `k = 0, 1, …` up to the
+/// stop (a frame within 10⁻¹² of the stop is the stop itself). Empty
+/// without a trajectory.
+pub fn trajectory_times(scene: &Scene, t_stop: f64) -> Vec<f64> {
+    let Some(tr) = &scene.output.trajectory else { return Vec::new() };
+    let at = |k: usize| match (tr.every_tau, tr.every_t) {
+        (Some(d), _) => theory::time_from_scaled(scene.dim, scene.restitution, scene.enskog_time0(), k as f64 * d),
+        (None, Some(d)) => k as f64 * d,
+        (None, None) => f64::INFINITY,
+    };
+    let mut out = Vec::new();
+    for k in 0..=hardsoft_core::scene::MAX_TRAJECTORY_FRAMES {
+        let t = at(k);
+        if t.is_nan() || t > t_stop * (1.0 + 1e-12) {
+            break;
+        }
+        out.push(t.min(t_stop));
+    }
+    out
+}
+
 /// Puts every snapshot time on the grid exactly: the nearest grid time
 /// that is not the start, the stop or another snapshot moves onto it (so
 /// the rows stay as many and as evenly spaced as asked); where none is

@@ -16,7 +16,7 @@ pub mod summary;
 
 pub use checks::GateResult;
 pub use folder::{mean_table, BASE_COLUMNS, STATE_FILE};
-pub use grid::{sampling_grid, snapshot_times, with_snapshot_times, Grid};
+pub use grid::{sampling_grid, snapshot_times, trajectory_times, with_snapshot_times, Grid};
 pub use output::{num, write_atomic, write_json, Cell, Table};
 pub use read::Series;
 pub use summary::{read_provenance, read_summary, write_record, Final, Status, Summary};

@@ -76,6 +76,25 @@ pub enum StateOrigin {
         source: String,
         thermalize_binary_collisions: u64,
     },
+    /// A configuration of another program (`source` is its path): extended
+    /// XYZ, a LAMMPS data file or a LAMMPS/LIGGGHTS dump, recognised by its
+    /// content.
+    Imported {
+        source: String,
+        /// `extxyz`, `lammps-data` or `lammps-dump`.
+        format: String,
+        /// The frame read (from 0) and how many the file holds.
+        frame: usize,
+        frames: usize,
+        /// `from the file`, or how they were drawn.
+        velocities: String,
+        /// Always `no`: an imported state is taken as it is.
+        thermalized: String,
+        /// The overlap removed by an elastic ED growth run (`[init]
+        /// relax_overlaps`), in σ, when there was one.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        relaxed_overlap: Option<f64>,
+    },
     /// A state file (`source` is its path).
     File { source: String },
 }

@@ -10,10 +10,13 @@ mod validate;
 pub use model::Scene;
 pub use sections::{
     Calibrate, EdSection, EngineKind, Init, LammpsSection, LiggghtsSection, Limits, MdSection, Observe, Output, Param,
-    Spacing, Stop, StopAt, DEFAULT_CLUSTER_GAP,
+    Spacing, Stop, StopAt, Trajectory, TrajectoryFormat, DEFAULT_CLUSTER_GAP,
 };
 pub use sweep::Case;
-pub use validate::{SceneError, COMPRESSION_CAP_2D, COMPRESSION_CAP_3D, MAX_PARTICLES, MAX_REPLICAS, MAX_SNAPSHOTS};
+pub use validate::{
+    SceneError, COMPRESSION_CAP_2D, COMPRESSION_CAP_3D, MAX_PARTICLES, MAX_REPLICAS, MAX_SNAPSHOTS,
+    MAX_TRAJECTORY_FRAMES,
+};
 
 impl Scene {
     /// Parses and checks a scene.

@@ -217,13 +217,21 @@ pub struct Init {
     /// Elastic collisions per particle before the run (Sec. 2.1).
     #[serde(default = "default_thermalize")]
     pub thermalize_collisions: f64,
+    /// An imported state whose particles overlap is relaxed by an elastic
+    /// ED growth run (the diameters grow from the closest pair distance to
+    /// σ) instead of being refused when an ED engine is to run.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub relax_overlaps: bool,
 }
 fn default_thermalize() -> f64 {
     100.0
 }
+fn is_false(b: &bool) -> bool {
+    !*b
+}
 impl Default for Init {
     fn default() -> Self {
-        Self { thermalize_collisions: default_thermalize() }
+        Self { thermalize_collisions: default_thermalize(), relax_overlaps: false }
     }
 }
 
@@ -322,6 +330,47 @@ pub struct Output {
     /// written on SIGINT/SIGTERM; `hardsoft run --resume DIR` continues).
     #[serde(default = "default_checkpoint_minutes", skip_serializing_if = "is_default_checkpoint_minutes")]
     pub checkpoint_minutes: f64,
+    /// A multi-frame trajectory per engine and replica
+    /// (`trajectory-<engine>.xyz` or `.lammpstrj`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<Trajectory>,
+}
+
+/// The file format of a trajectory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TrajectoryFormat {
+    /// Extended XYZ (ASE, OVITO): `trajectory-<engine>.xyz`.
+    Extxyz,
+    /// LAMMPS `dump custom` text: `trajectory-<engine>.lammpstrj`.
+    LammpsDump,
+}
+
+impl TrajectoryFormat {
+    /// The file extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            TrajectoryFormat::Extxyz => "xyz",
+            TrajectoryFormat::LammpsDump => "lammpstrj",
+        }
+    }
+}
+
+/// `[output] trajectory = { every_tau = …, format = … }`: a frame every
+/// `every_tau` of scaled time (or `every_t` of simulated time, for r = 1
+/// where τ is undefined), from the start to the stop.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Trajectory {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub every_tau: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub every_t: Option<f64>,
+    #[serde(default = "default_trajectory_format")]
+    pub format: TrajectoryFormat,
+}
+fn default_trajectory_format() -> TrajectoryFormat {
+    TrajectoryFormat::Extxyz
 }
 fn default_checkpoint_minutes() -> f64 {
     10.0
@@ -343,6 +392,7 @@ impl Default for Output {
             snapshots: Vec::new(),
             snapshot_zoom: None,
             checkpoint_minutes: default_checkpoint_minutes(),
+            trajectory: None,
         }
     }
 }

@@ -78,6 +78,10 @@ pub const MAX_REPLICAS: usize = 10_000;
 /// Largest particle count a scene may ask for (memory of one state file).
 pub const MAX_PARTICLES: usize = 100_000_000;
 
+/// Most frames a trajectory may hold (the file of a large gas grows by
+/// about 150 bytes per particle and frame).
+pub const MAX_TRAJECTORY_FRAMES: usize = 10_000;
+
 /// Most snapshot times a scene may ask for.
 pub const MAX_SNAPSHOTS: usize = 100;
 
@@ -165,6 +169,7 @@ impl Scene {
             positive_finite("limits.wall_minutes", w, "must be a positive number of minutes")?;
         }
         self.validate_clusters_and_snapshots()?;
+        self.validate_trajectory()?;
         if self.output.samples < 2 || self.output.samples > 1_000_000 {
             return Err(invalid(
                 "output.samples",
@@ -368,6 +373,52 @@ impl Scene {
                     "cannot be used with the \"lammps\" or \"liggghts\" engines (they do not count collisions): stop by `tau` or `time`",
                 ));
             }
+        }
+        Ok(())
+    }
+
+    fn validate_trajectory(&self) -> Result<(), SceneError> {
+        let Some(tr) = &self.output.trajectory else { return Ok(()) };
+        let (key, every) = match (tr.every_tau, tr.every_t) {
+            (Some(x), None) => ("output.trajectory.every_tau", x),
+            (None, Some(x)) => ("output.trajectory.every_t", x),
+            (a, b) => {
+                return Err(invalid(
+                    "output.trajectory",
+                    format!("{{ every_tau = {a:?}, every_t = {b:?} }}"),
+                    "needs exactly one of `every_tau` (scaled time) and `every_t` (simulated time)",
+                ))
+            }
+        };
+        positive_finite(key, every, "must be a positive interval")?;
+        if !(self.has_engine(EngineKind::Ed) || self.has_engine(EngineKind::Md)) {
+            return Err(invalid(
+                key,
+                every,
+                "needs the \"ed\" or \"md\" engine (the reference codes write their own dumps)",
+            ));
+        }
+        let t_stop = match self.stop_at() {
+            StopAt::Time(t) => t,
+            StopAt::Collisions(_) => {
+                return Err(invalid(key, every, "frames are taken in time: stop by `tau` or `time`, not `collisions`"))
+            }
+        };
+        let span = if tr.every_tau.is_some() {
+            if self.restitution == 1.0 {
+                return Err(invalid(key, every, "τ is not defined for restitution = 1: use `every_t`"));
+            }
+            self.scaled_time(t_stop).unwrap_or(f64::NAN)
+        } else {
+            t_stop
+        };
+        let frames = (span / every).floor() + 1.0;
+        if frames.is_nan() || frames > MAX_TRAJECTORY_FRAMES as f64 {
+            return Err(invalid(
+                key,
+                every,
+                format!("gives {frames} frames to the stop ({span}); at most {MAX_TRAJECTORY_FRAMES} are written"),
+            ));
         }
         Ok(())
     }
