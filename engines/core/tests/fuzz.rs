@@ -8,16 +8,13 @@ use hardsoft_core::state::sha256_hex;
 use hardsoft_core::{PeriodicBox, Scene, State, Vector};
 use proptest::prelude::*;
 
+mod common;
+use common::{apply, mutation_with, one_of, Mutation};
+
 const CASES: u32 = 10_000;
 
 fn config() -> ProptestConfig {
     ProptestConfig { cases: CASES, failure_persistence: None, ..ProptestConfig::default() }
-}
-
-/// One of `values`, as a string; with the weight of one arm per value
-/// among the arms of a `prop_oneof!`.
-fn one_of(values: &[&'static str]) -> (u32, impl Strategy<Value = String>) {
-    (values.len() as u32, prop::sample::select(values.to_vec()).prop_map(str::to_string))
 }
 
 /// Scene keys with values from a grammar that mixes valid, out-of-range,
@@ -148,17 +145,8 @@ fn with_valid_checksum(body: &str) -> String {
     format!("{body}sha256 {}\n", sha256_hex(body.as_bytes()))
 }
 
-#[derive(Clone, Debug)]
-enum Mutation {
-    Truncate(usize),
-    Flip(usize, u8),
-    DeleteLine(usize),
-    DuplicateLine(usize),
-    ReplaceLine(usize, String),
-}
-
 fn mutation() -> impl Strategy<Value = Mutation> {
-    let (weight, fixed) = one_of(&[
+    mutation_with(&[
         "particles 18446744073709551615",
         "particles 99999999999",
         "dim 2",
@@ -167,41 +155,7 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         "box_length nan",
         "data",
         "",
-    ]);
-    prop_oneof![
-        (0usize..10_000).prop_map(Mutation::Truncate),
-        (0usize..10_000, 0u8..128).prop_map(|(i, b)| Mutation::Flip(i, b)),
-        (0usize..40).prop_map(Mutation::DeleteLine),
-        (0usize..40).prop_map(Mutation::DuplicateLine),
-        (0usize..40, prop_oneof![weight => fixed, 1 => "[ -~]{0,40}"]).prop_map(|(i, l)| Mutation::ReplaceLine(i, l)),
-    ]
-}
-
-fn apply(text: &str, m: &Mutation) -> String {
-    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
-    let n = lines.len();
-    match m {
-        Mutation::Truncate(i) => text.chars().take(i % (text.len() + 1)).collect(),
-        Mutation::Flip(i, b) => {
-            let mut bytes = text.as_bytes().to_vec();
-            let i = i % bytes.len();
-            bytes[i] = *b;
-            String::from_utf8_lossy(&bytes).into_owned()
-        }
-        Mutation::DeleteLine(i) => {
-            lines.remove(i % n);
-            lines.join("\n") + "\n"
-        }
-        Mutation::DuplicateLine(i) => {
-            let l = lines[i % n].clone();
-            lines.insert(i % n, l);
-            lines.join("\n") + "\n"
-        }
-        Mutation::ReplaceLine(i, l) => {
-            lines[i % n] = l.clone();
-            lines.join("\n") + "\n"
-        }
-    }
+    ])
 }
 
 proptest! {

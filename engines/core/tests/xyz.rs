@@ -55,7 +55,7 @@ fn header_follows_the_extxyz_grammar() {
     assert_eq!(lines.len(), 2 + 3);
     assert_eq!(lines[0], "3");
     assert!(lines[1].starts_with("Lattice=\"10.0 0.0 0.0 0.0 10.0 0.0 0.0 0.0 1.0\" "), "{}", lines[1]);
-    assert!(lines[1].contains(" Properties=species:S:1:pos:R:3:velo:R:3:collision_rate:R:1 "));
+    assert!(lines[1].contains(" Properties=species:S:1:pos:R:3:velo:R:3:collision_rate:R:1:radius:R:1 "));
     let pairs = parse_comment(lines[1]).unwrap();
     let keys: Vec<&str> = pairs.iter().map(|(k, _)| k.as_str()).collect();
     assert_eq!(keys, ["Lattice", "Properties", "time", "tau", "pbc", "diameter"]);
@@ -76,13 +76,30 @@ fn header_follows_the_extxyz_grammar() {
             expect("species", 'S', 1),
             expect("pos", 'R', 3),
             expect("velo", 'R', 3),
-            expect("collision_rate", 'R', 1)
+            expect("collision_rate", 'R', 1),
+            expect("radius", 'R', 1)
         ]
     );
     let frame = Frame::parse(&text).unwrap();
-    assert!(frame.rows.iter().all(|r| r.len() == 8 && r[0] == "X"));
+    assert!(frame.rows.iter().all(|r| r.len() == 9 && r[0] == "X" && r[8] == "0.5"));
     assert_eq!(frame.value("tau"), Some("1.5"));
     assert_eq!(frame.value("time"), Some("12.345678901234567"));
+}
+
+/// A file written before the radius column reads with the radius from
+/// `diameter=`.
+#[test]
+fn files_without_the_radius_column_still_read() {
+    let snap = Snapshot::from_state(&state::<3>(4, 10.0), 1.5, &[0.0; 4], &[]);
+    let text = snap.to_text();
+    let mut old: Vec<String> = text.lines().map(str::to_string).collect();
+    old[1] = old[1].replace(":radius:R:1", "");
+    for row in old.iter_mut().skip(2) {
+        let cut = row.rfind(' ').unwrap();
+        row.truncate(cut);
+    }
+    let back = Snapshot::from_text(&(old.join("\n") + "\n")).unwrap();
+    assert_eq!(back, snap);
 }
 
 #[test]
@@ -90,7 +107,7 @@ fn the_reader_refuses_broken_files() {
     let good = Snapshot::from_state(&state::<2>(3, 10.0), 1.5, &[0.0, 1.0, 2.0], &[]).to_text();
     let cases = [
         (good.replacen("3\n", "4\n", 1), "file ends after 3 of 4"),
-        (good.replacen("collision_rate:R:1", "collision_rate:R:2", 1), "columns, Properties declares 9"),
+        (good.replacen("collision_rate:R:1", "collision_rate:R:2", 1), "columns, Properties declares 10"),
         (good.replacen("Lattice=\"", "Lattice=", 1), "bad key"),
         (good.replacen("pbc=\"T T F\"", "pbc=\"T T F", 1), "unterminated quote"),
         (good.replacen(":R:3:velo", ":Q:3:velo", 1), "type `Q`"),
