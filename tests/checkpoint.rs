@@ -16,7 +16,8 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// ED and MD from shared states, two replicas, a two-case sweep.
+/// ED and MD from shared states, two replicas, a two-case sweep, and a
+/// trajectory per engine, replica and case.
 fn both() -> String {
     let rest = r#"engines = ["ed", "md"]
 replicas = 2
@@ -31,6 +32,7 @@ tau_c0 = [0.05, 0.1]
 steps_per_contact = 20
 [output]
 samples = 40
+trajectory = { every_tau = 0.25 }
 "#;
     common::scene(3, 400, 0.25, 0.9, 11, rest)
 }
