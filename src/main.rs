@@ -89,7 +89,11 @@ enum Command {
         scene: Option<String>,
         /// Continue the interrupted run in DIR from its checkpoint (scene and
         /// options are the ones it was started with).
-        #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "out", "state", "force", "rerun_references"])]
+        #[arg(
+            long,
+            value_name = "DIR",
+            conflicts_with_all = ["scene", "out", "state", "force", "rerun_references", "shard"]
+        )]
         resume: Option<PathBuf>,
         /// Output folder [default: runs/<scene name>].
         #[arg(long)]
@@ -108,6 +112,24 @@ enum Command {
         /// reference/data/.
         #[arg(long)]
         rerun_references: bool,
+        /// Run only the K-th of M slices of the run's tasks (replica × case ×
+        /// engine), balanced by estimated cost, into a shard folder (shard.json
+        /// lists its tasks); put the M shards together with `hardsoft merge`.
+        /// An interrupted shard continues with `--resume DIR`.
+        #[arg(long, value_name = "K/M")]
+        shard: Option<hardsoft_runner::shard::Shard>,
+    },
+    /// Put the shards of one run (`hardsoft run SCENE --shard K/M`, K = 1..M)
+    /// together into OUT: the folder a single `hardsoft run` writes, every
+    /// data file byte-identical; provenance.json lists the shards
+    /// (`merged_from`). Shards of another scene or build, missing or
+    /// duplicated tasks are refused, naming them, and nothing is written.
+    Merge {
+        /// The merged run's folder (must not exist, or be empty).
+        out: PathBuf,
+        /// The shard folders, in any order.
+        #[arg(required = true, value_name = "SHARD_DIR")]
+        shards: Vec<PathBuf>,
     },
     /// Recorded LAMMPS/LIGGGHTS runs of built-in scenes (reference/data/).
     Reference {
@@ -298,8 +320,16 @@ fn real_main() -> anyhow::Result<bool> {
     // A path the CPU lacks is refused before anything is written.
     hardsoft_core::SimdPath::chosen()?;
     match cli.command {
-        Command::Run { scene, resume, out, state, force, quiet, rerun_references } => {
-            run_command(scene, resume, out, state, force, quiet, rerun_references)
+        Command::Run { scene, resume, out, state, force, quiet, rerun_references, shard } => {
+            let opts =
+                run::RunOptions { state, force, progress: !quiet, rerun_references, shard, ..run::RunOptions::new("") };
+            run_command(scene, resume, out, opts)
+        }
+        Command::Merge { out, shards } => {
+            let result = hardsoft_runner::merge::merge(&out, &shards)?;
+            println!("{}", run::describe(&result));
+            println!("merged {} shards", shards.len());
+            Ok(true)
         }
         Command::Reference { action: ReferenceAction::Record { scene, code, data, quiet } } => {
             let (name, s) = scenes::load(&scene)?;
@@ -374,20 +404,15 @@ fn run_command(
     scene: Option<String>,
     resume: Option<PathBuf>,
     out: Option<PathBuf>,
-    state: Option<PathBuf>,
-    force: bool,
-    quiet: bool,
-    rerun_references: bool,
+    opts: run::RunOptions,
 ) -> anyhow::Result<bool> {
     hardsoft_runner::checkpoint::install_signal_handlers();
     let result = match (resume, scene) {
-        (Some(dir), _) => run::resume(&dir, !quiet)?,
+        (Some(dir), _) => run::resume(&dir, opts.progress)?,
         (None, Some(scene)) => {
             let (name, scene) = scenes::load(&scene)?;
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&name));
-            let opts =
-                run::RunOptions { state, force, progress: !quiet, rerun_references, ..run::RunOptions::new(out) };
-            run::run(&name, &scene, &opts)?
+            run::run(&name, &scene, &run::RunOptions { out, ..opts })?
         }
         (None, None) => anyhow::bail!("give a SCENE, or --resume DIR"),
     };

@@ -44,15 +44,7 @@ impl Runner {
             }
         }
         let dir = self.out.join(name);
-        let opts = RunOptions {
-            out: dir.clone(),
-            state: None,
-            force: true,
-            progress: false,
-            break_tc_rule: self.faults.break_tc_rule,
-            resume: false,
-            rerun_references: false,
-        };
+        let opts = RunOptions { force: true, break_tc_rule: self.faults.break_tc_rule, ..RunOptions::new(dir.clone()) };
         run::run(name, &scene, &opts)?;
         self.done.insert(name.to_string(), dir.clone());
         Ok(dir)

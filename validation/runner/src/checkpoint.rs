@@ -71,6 +71,8 @@ pub struct RunIdentity {
     pub build: String,
     /// The command that started the run (provenance of a resumed run).
     pub command_line: Vec<String>,
+    /// The slice of the run's tasks this process runs (`--shard K/M`).
+    pub shard: Option<crate::shard::Shard>,
 }
 
 impl RunIdentity {
@@ -87,6 +89,9 @@ impl RunIdentity {
         e.bool(self.break_tc_rule);
         e.str(&self.state.as_ref().map(|p| p.display().to_string()).unwrap_or_default());
         e.strings(&self.command_line);
+        let (k, m) = self.shard.map_or((0, 0), |s| (s.k, s.m));
+        e.usize(k);
+        e.usize(m);
         e
     }
 
@@ -107,17 +112,39 @@ impl RunIdentity {
                 path.display()
             );
         }
-        let bytes = read_sealed(&path)?;
-        let mut d = Dec::unseal(&bytes).map_err(refused(&path))?;
-        let err = refused(&path);
-        let build = d.string().map_err(&err)?;
-        let name = d.string().map_err(&err)?;
-        let scene_toml = d.string().map_err(&err)?;
-        let rerun_references = d.bool().map_err(&err)?;
-        let break_tc_rule = d.bool().map_err(&err)?;
-        let state = d.string().map_err(&err)?;
-        let command_line = d.strings().map_err(&err)?;
-        d.finish().map_err(&err)?;
+        Self::read_file(&path)
+    }
+
+    /// The identity kept with a finished shard's task records.
+    pub fn read_shard(dir: &Path) -> anyhow::Result<Self> {
+        Self::read_file(&dir.join(hardsoft_series::shard::TASKS_DIR).join(RUN_FILE))
+    }
+
+    fn read_file(path: &Path) -> anyhow::Result<Self> {
+        let bytes = read_sealed(path)?;
+        let mut d = Dec::unseal(&bytes).map_err(refused(path))?;
+        let build = d.string().map_err(refused(path))?;
+        let decoded = Self::decode_rest(&mut d, build.clone()).and_then(|id| d.finish().map(|()| id));
+        match decoded {
+            Ok(id) => Ok(id),
+            // Another build may lay the file out otherwise: say so.
+            Err(e) if build != Self::this_build() => Err(anyhow::Error::new(e).context(format!(
+                "{} was written by {build}, this is {}; resume with that build, or start over with --force",
+                path.display(),
+                Self::this_build()
+            ))),
+            Err(e) => Err(refused(path)(e)),
+        }
+    }
+
+    fn decode_rest(d: &mut Dec, build: String) -> Result<Self, CheckpointError> {
+        let name = d.string()?;
+        let scene_toml = d.string()?;
+        let rerun_references = d.bool()?;
+        let break_tc_rule = d.bool()?;
+        let state = d.string()?;
+        let command_line = d.strings()?;
+        let (k, m) = (d.usize()?, d.usize()?);
         Ok(Self {
             name,
             scene_toml,
@@ -126,6 +153,7 @@ impl RunIdentity {
             state: (!state.is_empty()).then(|| PathBuf::from(state)),
             build,
             command_line,
+            shard: (m > 0).then_some(crate::shard::Shard { k, m }),
         })
     }
 }
@@ -181,6 +209,23 @@ impl Checkpoints {
     /// The run is over (its summary is written): the folder goes.
     pub fn finish(self) -> anyhow::Result<()> {
         std::fs::remove_dir_all(&self.dir).with_context(|| format!("cannot remove {}", self.dir.display()))
+    }
+
+    /// A shard is over: its task records stay, as the shard's
+    /// ([`hardsoft_series::shard::TASKS_DIR`]), for `hardsoft merge`.
+    pub fn keep_for_merge(&self) -> anyhow::Result<PathBuf> {
+        let kept = self.out.join(hardsoft_series::shard::TASKS_DIR);
+        std::fs::rename(&self.dir, &kept)
+            .with_context(|| format!("cannot rename {} to {}", self.dir.display(), kept.display()))?;
+        Ok(kept)
+    }
+
+    /// Opens the records of finished tasks gathered in `out`'s checkpoint
+    /// folder (by `hardsoft merge`) under the identity `id`, stored there.
+    pub fn gathered(out: &Path, id: &RunIdentity) -> anyhow::Result<Self> {
+        let dir = out.join(DIR);
+        write_sealed(&dir.join(RUN_FILE), id.encode())?;
+        Self::open(out, id, 0.0, true)
     }
 
     pub fn task(&self, key: &str) -> Task {

@@ -51,46 +51,89 @@ fn ed_collisions_per_particle(scene: &Scene, t: f64) -> f64 {
     }
 }
 
-/// The estimate for the whole scene (every case and replica), with
-/// `threads` worker threads.
-pub fn estimate(scene: &Scene, threads: usize) -> Estimate {
-    let n = scene.particles as f64;
-    let concurrent = scene.replicas.min(threads.max(1));
-    let mut ed = 0.0;
-    let mut md = 0.0;
-    let mut reference = 0.0;
-    // Thermalization: once per replica.
-    ed += scene.replicas as f64 * scene.init.thermalize_collisions * n / 2.0;
-    for case in scene.cases() {
-        let s = &case.scene;
-        let reps = s.replicas as f64;
-        let t_stop = match s.stop_at() {
-            StopAt::Time(t) => Some(t),
-            StopAt::Collisions(_) => None,
-        };
-        for e in &s.engines {
-            match e {
-                EngineKind::Ed => {
-                    ed += reps
-                        * match s.stop_at() {
-                            StopAt::Collisions(c) => c as f64,
-                            StopAt::Time(t) => ed_collisions_per_particle(s, t) * n / 2.0,
-                        }
-                }
-                EngineKind::Md | EngineKind::Lammps | EngineKind::Liggghts => {
-                    let steps = match (t_stop, s.md_dt()) {
-                        (Some(t), Some(dt)) if dt > 0.0 => t / dt,
-                        _ => 0.0,
-                    };
-                    if *e == EngineKind::Md {
-                        md += reps * steps * n;
-                    } else {
-                        reference += reps * steps * n;
-                    }
-                }
+/// Work of one kind or another, in the units the rates above are in.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Work {
+    pub ed_collisions: f64,
+    pub md_atom_steps: f64,
+    pub reference_atom_steps: f64,
+}
+
+impl Work {
+    /// Seconds of one core at this machine's rates.
+    pub fn seconds(&self) -> f64 {
+        self.ed_collisions / ED_COLLISIONS_PER_S
+            + self.md_atom_steps / MD_ATOM_STEPS_PER_S
+            + self.reference_atom_steps / REFERENCE_ATOM_STEPS_PER_S
+    }
+
+    fn times(self, f: f64) -> Work {
+        Work {
+            ed_collisions: f * self.ed_collisions,
+            md_atom_steps: f * self.md_atom_steps,
+            reference_atom_steps: f * self.reference_atom_steps,
+        }
+    }
+
+    pub fn add(&mut self, o: Work) {
+        self.ed_collisions += o.ed_collisions;
+        self.md_atom_steps += o.md_atom_steps;
+        self.reference_atom_steps += o.reference_atom_steps;
+    }
+}
+
+/// The thermalization of one replica's initial state.
+pub fn state_work(scene: &Scene) -> Work {
+    Work { ed_collisions: scene.init.thermalize_collisions * scene.particles as f64 / 2.0, ..Work::default() }
+}
+
+/// One engine's run of one replica of the case whose scene is `s`.
+pub fn engine_work(s: &Scene, e: EngineKind) -> Work {
+    let n = s.particles as f64;
+    let t_stop = match s.stop_at() {
+        StopAt::Time(t) => Some(t),
+        StopAt::Collisions(_) => None,
+    };
+    match e {
+        EngineKind::Ed => Work {
+            ed_collisions: match s.stop_at() {
+                StopAt::Collisions(c) => c as f64,
+                StopAt::Time(t) => ed_collisions_per_particle(s, t) * n / 2.0,
+            },
+            ..Work::default()
+        },
+        EngineKind::Md | EngineKind::Lammps | EngineKind::Liggghts => {
+            let steps = match (t_stop, s.md_dt()) {
+                (Some(t), Some(dt)) if dt > 0.0 => t / dt,
+                _ => 0.0,
+            };
+            if e == EngineKind::Md {
+                Work { md_atom_steps: steps * n, ..Work::default() }
+            } else {
+                Work { reference_atom_steps: steps * n, ..Work::default() }
             }
         }
     }
+}
+
+/// The estimate for the whole scene (every case and replica), with
+/// `threads` worker threads.
+pub fn estimate(scene: &Scene, threads: usize) -> Estimate {
+    // Thermalization: once per replica.
+    let mut work = state_work(scene).times(scene.replicas as f64);
+    for case in scene.cases() {
+        for e in &case.scene.engines {
+            work.add(engine_work(&case.scene, *e).times(case.scene.replicas as f64));
+        }
+    }
+    estimate_of(scene, threads, scene.replicas, work)
+}
+
+/// The estimate of `work` spread over `replicas` replicas (a part of the
+/// scene's tasks, as a shard runs), with `threads` worker threads.
+pub fn estimate_of(scene: &Scene, threads: usize, replicas: usize, work: Work) -> Estimate {
+    let n = scene.particles as f64;
+    let concurrent = replicas.clamp(1, threads.max(1));
     let engines_bytes: f64 = scene
         .engines
         .iter()
@@ -101,13 +144,12 @@ pub fn estimate(scene: &Scene, threads: usize) -> Estimate {
         })
         .fold(0.0, f64::max);
     let bytes = concurrent as f64 * n * (engines_bytes + STATE_BYTES);
-    let work_s = ed / ED_COLLISIONS_PER_S + md / MD_ATOM_STEPS_PER_S + reference / REFERENCE_ATOM_STEPS_PER_S;
     Estimate {
         bytes,
-        wall_s: work_s / concurrent as f64,
-        ed_collisions: ed,
-        md_atom_steps: md,
-        reference_atom_steps: reference,
+        wall_s: work.seconds() / concurrent as f64,
+        ed_collisions: work.ed_collisions,
+        md_atom_steps: work.md_atom_steps,
+        reference_atom_steps: work.reference_atom_steps,
         concurrent,
     }
 }
@@ -121,7 +163,11 @@ pub fn available_memory() -> Option<f64> {
 
 /// Refuses a scene that would not fit (see the module notes).
 pub fn check(scene: &Scene, threads: usize) -> anyhow::Result<Estimate> {
-    let e = estimate(scene, threads);
+    check_estimate(scene, estimate(scene, threads))
+}
+
+/// Refuses a run (or the part of it a shard runs) estimated at `e`.
+pub fn check_estimate(scene: &Scene, e: Estimate) -> anyhow::Result<Estimate> {
     let describe = |e: &Estimate| {
         format!(
             "{:.0} ED collisions, {:.3e} MD atom-steps, {:.3e} reference atom-steps, {} replica(s) at a time",

@@ -6,6 +6,7 @@ use crate::checkpoint::{load_table, save_table};
 use crate::driver::progress_bar;
 use crate::ed::run_ed;
 use crate::reference::{recorded_reference, recording, reference_options, run_reference};
+use crate::shard::{task_key, Selection, Shard};
 use crate::state::obtain_state;
 use anyhow::{bail, Context};
 use hardsoft_core::scene::Case;
@@ -15,6 +16,7 @@ use hardsoft_reference::{self as reference, ReferenceCode};
 use hardsoft_series::provenance::{
     InitialState, InitialStates, Machine, Provenance, ProvenanceWall, ReferenceEntry, StateOrigin, GIT_COMMIT,
 };
+use hardsoft_series::shard::{ShardRecord, SHARD_FILE};
 use hardsoft_series::summary::{CaseSummary, EngineSummary, SweepSummary, FORMAT_VERSION};
 use hardsoft_series::{mean_table, sampling_grid, Grid, STATE_FILE};
 use hardsoft_series::{write_atomic, write_record, Cell, Final, Status, Summary, Table};
@@ -40,6 +42,9 @@ pub struct RunOptions {
     /// Continue the interrupted run in `out` from its checkpoint
     /// ([`crate::checkpoint`]).
     pub resume: bool,
+    /// Run only this slice of the tasks, into a shard folder for
+    /// `hardsoft merge` ([`crate::shard`]).
+    pub shard: Option<Shard>,
 }
 
 impl RunOptions {
@@ -54,21 +59,28 @@ impl RunOptions {
             break_tc_rule: false,
             rerun_references: false,
             resume: false,
+            shard: None,
         }
     }
 }
 
-/// What a finished run reports back.
+/// What a finished run reports back: its summary, or for a shard its
+/// record.
 #[derive(Clone, Debug)]
 pub struct RunResult {
     pub out: PathBuf,
-    pub summary: Summary,
+    pub summary: Option<Summary>,
+    pub shard: Option<ShardRecord>,
 }
 
 pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunResult> {
+    let selection = match opts.shard {
+        Some(s) => Selection::of_shard(scene, s)?,
+        None => Selection::all(),
+    };
     // A missing reference binary is found before any work is done (unless
     // a recording of the same work stands in for it).
-    for e in &scene.engines {
+    for e in scene.engines.iter().filter(|e| selection.wants_engine(**e)) {
         if let Some(code) = ReferenceCode::from_engine(*e) {
             let recorded = !opts.rerun_references && recording(name, scene, code).is_some();
             if !recorded {
@@ -77,7 +89,8 @@ pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunRe
         }
     }
     // Memory and time: refused up front when they cannot fit.
-    crate::limits::check(scene, rayon::current_num_threads())?;
+    let threads = rayon::current_num_threads();
+    crate::limits::check_estimate(scene, selection.estimate(scene, threads))?;
     prepare_folder(&opts.out, opts.force, opts.resume)?;
     let identity = RunIdentity {
         name: name.to_string(),
@@ -87,15 +100,28 @@ pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunRe
         state: opts.state.clone(),
         build: RunIdentity::this_build(),
         command_line: std::env::args().collect(),
+        shard: opts.shard,
     };
     let ck = Checkpoints::open(&opts.out, &identity, scene.output.checkpoint_minutes, opts.resume)?;
+    execute(name, scene, opts, ck, &selection)
+}
+
+/// Runs the selected tasks with the checkpoint folder `ck` open.
+fn execute(
+    name: &str,
+    scene: &Scene,
+    opts: &RunOptions,
+    ck: Checkpoints,
+    selection: &Selection,
+) -> anyhow::Result<RunResult> {
     let result = match scene.dim {
-        2 => run_dim::<2>(name, scene, opts, &ck),
-        3 => run_dim::<3>(name, scene, opts, &ck),
+        2 => run_dim::<2>(name, scene, opts, &ck, selection),
+        3 => run_dim::<3>(name, scene, opts, &ck, selection),
         d => bail!("dim = {d} must be 2 or 3"),
     };
     // A finished run (ok or failed: summary.json says which) needs no
-    // checkpoint; an interrupted one keeps it.
+    // checkpoint; an interrupted one keeps it (a finished shard has
+    // kept its records under another name).
     if opts.out.join("summary.json").exists() {
         ck.finish()?;
     }
@@ -106,12 +132,32 @@ pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunRe
     }
 }
 
+/// The run assembled from the finished tasks' records gathered in
+/// `out/checkpoint/` (by `hardsoft merge`): the summaries, replica means
+/// and provenance a single run writes, by the same code; nothing is run.
+pub(crate) fn assemble_from_records(
+    name: &str,
+    scene: &Scene,
+    out: &Path,
+    identity: &RunIdentity,
+) -> anyhow::Result<RunResult> {
+    let ck = Checkpoints::gathered(out, identity)?;
+    let opts = RunOptions {
+        state: identity.state.clone(),
+        rerun_references: identity.rerun_references,
+        break_tc_rule: identity.break_tc_rule,
+        ..RunOptions::new(out)
+    };
+    execute(name, scene, &opts, ck, &Selection::records())
+}
+
 /// `hardsoft run --resume DIR`: the scene and options stored with the
 /// checkpoint, continued.
 pub fn resume(out: &Path, progress: bool) -> anyhow::Result<RunResult> {
     if out.join("summary.json").exists() {
         bail!("{} holds a finished run (summary.json): nothing to resume", out.display());
     }
+    crate::shard::before_resume(out)?;
     let id = RunIdentity::read(out)?;
     let scene = Scene::from_toml(&id.scene_toml).context("the scene stored with the checkpoint")?;
     let opts = RunOptions {
@@ -120,13 +166,14 @@ pub fn resume(out: &Path, progress: bool) -> anyhow::Result<RunResult> {
         rerun_references: id.rerun_references,
         break_tc_rule: id.break_tc_rule,
         resume: true,
+        shard: id.shard,
         ..RunOptions::new(out)
     };
     run(&id.name, &scene, &opts)
 }
 
 fn prepare_folder(out: &Path, force: bool, resume: bool) -> anyhow::Result<()> {
-    let finished = out.join("summary.json").exists();
+    let finished = out.join("summary.json").exists() || out.join(SHARD_FILE).exists();
     if resume {
         if finished {
             bail!("{} holds a finished run (summary.json): nothing to resume", out.display());
@@ -136,9 +183,13 @@ fn prepare_folder(out: &Path, force: bool, resume: bool) -> anyhow::Result<()> {
     }
     if finished && !force {
         bail!(
-            "{} already holds a run (summary.json); choose another --out or pass --force to overwrite it",
+            "{} already holds a run (summary.json or shard.json); choose another --out or pass --force to \
+             overwrite it",
             out.display()
         );
+    }
+    if force {
+        crate::shard::remove_record(out)?;
     }
     if out.join(crate::checkpoint::DIR).exists() && !force {
         bail!(
@@ -179,6 +230,7 @@ fn run_dim<const D: usize>(
     scene: &Scene,
     opts: &RunOptions,
     ck: &Checkpoints,
+    selection: &Selection,
 ) -> anyhow::Result<RunResult> {
     let started = Instant::now();
     let out = &opts.out;
@@ -187,7 +239,36 @@ fn run_dim<const D: usize>(
         bail!("--state gives one initial state, but the scene asks for replicas = {m}");
     }
     write_atomic(&out.join("scene.toml"), scene.to_toml().as_bytes())?;
-    let starts = initial_states::<D>(scene, opts, ck)?;
+    let starts = initial_states::<D>(scene, opts, ck, selection)?;
+    let mut cases = Vec::new();
+    for (ci, case) in scene.cases().iter().enumerate() {
+        let case_dir = if scene.is_sweep() { out.join(&case.label) } else { out.clone() };
+        cases.push(run_case::<D>(name, scene, case, ci, &case_dir, &starts, opts, ck, selection)?);
+    }
+    if let Some(shard) = selection.shard {
+        let states = starts.iter().enumerate().filter_map(|(k, s)| s.as_ref().map(|s| (k, s.sha.clone()))).collect();
+        let done = cases.iter().enumerate().flat_map(|(ci, per)| {
+            per.iter().enumerate().flat_map(move |(k, os)| os.iter().map(move |o| ((ci, k, o.kind), o.error.clone())))
+        });
+        let record = crate::shard::finish(ck, name, scene, shard, states, done.collect(), started)?;
+        return Ok(RunResult { out: out.clone(), summary: None, shard: Some(record) });
+    }
+    let starts: Vec<Start<D>> = starts.into_iter().map(|s| s.expect("a whole run makes every state")).collect();
+    assemble::<D>(name, scene, opts, ck, &starts, &cases, started)
+}
+
+/// The summaries of a whole run from its tasks' outcomes (per case, per
+/// replica): replica means, `sweep.csv`, `provenance.json`, `summary.json`.
+fn assemble<const D: usize>(
+    name: &str,
+    scene: &Scene,
+    opts: &RunOptions,
+    ck: &Checkpoints,
+    starts: &[Start<D>],
+    cases: &[Vec<Vec<EngineOutcome>>],
+    started: Instant,
+) -> anyhow::Result<RunResult> {
+    let out = &opts.out;
     let sweep = scene.is_sweep();
     let mut references = Vec::new();
     let mut failure: Option<String> = None;
@@ -196,9 +277,9 @@ fn run_dim<const D: usize>(
     let mut sweep_rows = Table::new(&["case", "folder", "status"]);
     sweep_rows.header.extend(swept_keys.iter().cloned());
     sweep_rows.header.extend(scene.engines.iter().map(|e| format!("E_final_{}", e.name())));
-    for (ci, case) in scene.cases().iter().enumerate() {
+    let shas: Vec<String> = starts.iter().map(|s| s.sha.clone()).collect();
+    for ((ci, case), outcomes) in scene.cases().iter().enumerate().zip(cases) {
         let case_dir = if sweep { out.join(&case.label) } else { out.clone() };
-        let outcomes = run_case::<D>(name, scene, case, ci, &case_dir, &starts, opts, ck)?;
         for (k, o) in outcomes.iter().enumerate().flat_map(|(k, r)| r.iter().map(move |o| (k, o))) {
             if let Some(provenance) = &o.summary.provenance {
                 references.push(ReferenceEntry {
@@ -209,7 +290,7 @@ fn run_dim<const D: usize>(
                 });
             }
         }
-        let case_summary = summarize_case(name, scene, case, &case_dir, &starts, &outcomes, &mut failure)?;
+        let case_summary = summarize_case::<D>(name, scene, case, &case_dir, &shas, outcomes, &mut failure)?;
         if sweep {
             write_record(&case_dir.join("summary.json"), &case_summary)?;
             let mut row = vec![Cell::from(ci), Cell::from(case.label.as_str()), Cell::from(case_summary.status.name())];
@@ -222,7 +303,7 @@ fn run_dim<const D: usize>(
     if sweep {
         sweep_rows.write(&out.join("sweep.csv"))?;
     }
-    write_record(&out.join("provenance.json"), &provenance(name, scene, opts, ck, &starts, references, started))?;
+    write_record(&out.join("provenance.json"), &provenance(name, scene, opts, ck, starts, references, started))?;
     let summary = if sweep {
         Summary::Sweep(SweepSummary {
             cases: cases_summary,
@@ -247,21 +328,34 @@ fn run_dim<const D: usize>(
     if let Some(f) = failure {
         bail!("{f}\n(the rows up to the failure are kept in {}; summary.json says what happened)", out.display());
     }
-    Ok(RunResult { out: out.clone(), summary })
+    Ok(RunResult { out: out.clone(), summary: Some(summary), shard: None })
 }
 
 /// The initial states, one per replica, shared by every case and engine.
-fn initial_states<const D: usize>(scene: &Scene, opts: &RunOptions, ck: &Checkpoints) -> anyhow::Result<Vec<Start<D>>> {
+/// A shard makes only the states of its tasks' replicas (`None` for the
+/// others).
+fn initial_states<const D: usize>(
+    scene: &Scene,
+    opts: &RunOptions,
+    ck: &Checkpoints,
+    selection: &Selection,
+) -> anyhow::Result<Vec<Option<Start<D>>>> {
     let out = &opts.out;
     let m = scene.replicas;
     (0..m)
         .into_par_iter()
         .map(|k| {
+            if !selection.wants_replica(None, k) {
+                return Ok(None);
+            }
             let t = Instant::now();
             let dir = replica_dir(out, m, k);
             let task = ck.task(&format!("state-{k}"));
             if let Some(record) = task.finished(|d| Ok((d.string()?, d.string()?, d.f64()?)))? {
-                return resumed_start::<D>(record, &dir.join(STATE_FILE));
+                return resumed_start::<D>(record, &dir.join(STATE_FILE)).map(Some);
+            }
+            if selection.records_only {
+                bail!("no record of replica {k}'s initial state among the shards");
             }
             check_stop(out)?;
             let mut sk = scene.clone();
@@ -278,7 +372,7 @@ fn initial_states<const D: usize>(scene: &Scene, opts: &RunOptions, ck: &Checkpo
             record.str(&serde_json::to_string(&info)?);
             record.f64(wall);
             task.complete(record)?;
-            Ok(Start { state, sha, info, wall })
+            Ok(Some(Start { state, sha, info, wall }))
         })
         .collect()
 }
@@ -291,9 +385,10 @@ fn run_case<const D: usize>(
     case: &Case,
     ci: usize,
     case_dir: &Path,
-    starts: &[Start<D>],
+    starts: &[Option<Start<D>>],
     opts: &RunOptions,
     ck: &Checkpoints,
+    selection: &Selection,
 ) -> anyhow::Result<Vec<Vec<EngineOutcome>>> {
     let m = scene.replicas;
     let grid = sampling_grid(&case.scene);
@@ -302,23 +397,27 @@ fn run_case<const D: usize>(
     let outcomes = (0..m)
         .into_par_iter()
         .map(|k| {
+            if !selection.wants_replica(Some(ci), k) {
+                return Ok(Vec::new());
+            }
+            let start = starts[k].as_ref().expect("the state of a selected replica is made");
             let dir = replica_dir(case_dir, m, k);
             std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
             let recorded = |code: ReferenceCode| {
                 if opts.rerun_references {
                     return None;
                 }
-                recording(name, scene, code)?.run(label, k, &starts[k].sha)
+                recording(name, scene, code)?.run(label, k, &start.sha)
             };
             let r = run_engines::<D>(
                 &case.scene,
-                &starts[k].state,
+                &start.state,
                 &grid,
                 &dir,
                 opts.progress && m == 1,
                 opts.break_tc_rule,
                 &recorded,
-                &|kind: EngineKind| ck.task(&format!("{ci}-{k}-{}", kind.name())),
+                &Tasks { ck, selection, case: ci, replica: k },
             );
             pb.inc(1);
             r
@@ -335,7 +434,7 @@ fn summarize_case<const D: usize>(
     scene: &Scene,
     case: &Case,
     case_dir: &Path,
-    starts: &[Start<D>],
+    shas: &[String],
     outcomes: &[Vec<EngineOutcome>],
     failure: &mut Option<String>,
 ) -> anyhow::Result<CaseSummary> {
@@ -376,7 +475,7 @@ fn summarize_case<const D: usize>(
         engines,
         enskog_time0: scene.enskog_time0(),
         format_version: FORMAT_VERSION,
-        initial_state_sha256: starts.iter().map(|s| s.sha.clone()).collect(),
+        initial_state_sha256: shas.to_vec(),
         particles: scene.particles,
         replicas: m,
         restitution: scene.restitution,
@@ -390,7 +489,7 @@ fn summarize_case<const D: usize>(
 
 /// The SIMD path the engines of this process run (they choose it by the
 /// same rule; a bad `HARDSOFT_SIMD` has stopped them before any output).
-fn simd_name() -> String {
+pub(crate) fn simd_name() -> String {
     hardsoft_core::SimdPath::chosen().map_or_else(|e| format!("unknown ({e})"), |p| p.name().to_string())
 }
 
@@ -423,6 +522,7 @@ fn provenance<const D: usize>(
         git_commit: GIT_COMMIT.to_string(),
         initial_state,
         machine: Machine::this(),
+        merged_from: Vec::new(),
         program: "hardsoft".to_string(),
         references,
         replica_seeds: (0..m).map(|k| scene.replica_seed(k)).collect(),
@@ -467,11 +567,11 @@ fn run_engines<const D: usize>(
     progress: bool,
     break_tc_rule: bool,
     recorded: &dyn Fn(ReferenceCode) -> Option<hardsoft_reference::recorded::RecordedRun>,
-    task_of: &dyn Fn(EngineKind) -> Task,
+    tasks: &Tasks,
 ) -> anyhow::Result<Vec<EngineOutcome>> {
     let mut out = Vec::new();
     for kind in &scene.engines {
-        let mut task = task_of(*kind);
+        let Some(mut task) = tasks.task(*kind) else { continue };
         let finished = task.finished(|d| {
             let summary = d.string()?;
             let table = load_table(d)?;
@@ -482,6 +582,9 @@ fn run_engines<const D: usize>(
             let summary = serde_json::from_str(&summary)?;
             out.push(EngineOutcome { kind: *kind, summary, table, error: (!error.is_empty()).then_some(error) });
             continue;
+        }
+        if tasks.selection.records_only {
+            bail!("no record of task {} among the shards", task_key(tasks.case, tasks.replica, *kind));
         }
         task.check_stop()?;
         let t = Instant::now();
@@ -507,15 +610,33 @@ fn run_engines<const D: usize>(
         task.complete(record)?;
         out.push(EngineOutcome { kind: *kind, summary, table, error });
     }
-    debug_assert!(out.iter().zip(&scene.engines).all(|(o, k)| o.kind == *k));
     Ok(out)
+}
+
+/// The checkpoint tasks of one replica of one case, those selected.
+struct Tasks<'a> {
+    ck: &'a Checkpoints,
+    selection: &'a Selection,
+    case: usize,
+    replica: usize,
+}
+
+impl Tasks<'_> {
+    fn task(&self, kind: EngineKind) -> Option<Task> {
+        self.selection
+            .wants(self.case, self.replica, kind)
+            .then(|| self.ck.task(&task_key(self.case, self.replica, kind)))
+    }
 }
 
 /// A few lines for the terminal after a run.
 pub fn describe(result: &RunResult) -> String {
     let show = |x: Option<f64>| serde_json::Value::from(x).to_string();
+    if let Some(shard) = &result.shard {
+        return crate::shard::describe(&result.out, shard);
+    }
     let mut s = format!("run written to {}", result.out.display());
-    for case in result.summary.cases() {
+    for case in result.summary.iter().flat_map(Summary::cases) {
         let label = if case.case.is_empty() { String::new() } else { format!(" [{}]", case.case) };
         for (name, e) in &case.engines {
             let f = &e.final_values;

@@ -11,6 +11,7 @@ pub mod interrupt;
 pub mod output;
 pub mod provenance;
 pub mod read;
+pub mod shard;
 pub mod stats;
 pub mod summary;
 

@@ -23,6 +23,9 @@ pub struct Provenance {
     pub git_commit: String,
     pub initial_state: InitialStates,
     pub machine: Machine,
+    /// The shards a `hardsoft merge` put together, in task order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub merged_from: Vec<MergedShard>,
     pub program: String,
     pub references: Vec<ReferenceEntry>,
     pub replica_seeds: Vec<u64>,
@@ -47,6 +50,20 @@ impl Provenance {
             InitialStates::Replicas(v) => v.iter().map(|s| s.sha256.clone()).collect(),
         }
     }
+}
+
+/// One shard of a merged run: its folder as given to `hardsoft merge`,
+/// `K/M`, how it was run and where.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MergedShard {
+    pub command_line: Vec<String>,
+    pub cpu: Option<String>,
+    pub folder: String,
+    pub hostname: Option<String>,
+    pub shard: String,
+    pub simd: Option<String>,
+    pub tasks: usize,
+    pub wall_s: f64,
 }
 
 /// The initial state of a single run, or of each replica.

@@ -228,7 +228,7 @@ pub fn write_record<T: Serialize>(path: &Path, record: &T) -> anyhow::Result<()>
 }
 
 /// Reads a JSON record of a run folder, refusing a newer format.
-fn read_record<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> anyhow::Result<T> {
+pub(crate) fn read_record<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> anyhow::Result<T> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let value: Value = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
     let version = value.get("format_version").and_then(Value::as_u64).unwrap_or(0);
