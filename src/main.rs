@@ -194,6 +194,11 @@ enum Command {
         /// No progress bars.
         #[arg(long)]
         quiet: bool,
+        /// Run only shard K/M of the calibration's runs (dealt by estimated
+        /// cost over all of them) into OUT/shards/K/, and print the `hardsoft
+        /// merge` commands; once merged, the command without --shard only fits.
+        #[arg(long, value_name = "K/M")]
+        shard: Option<hardsoft_runner::shard::Shard>,
     },
     /// Render a report (report.html, report.md, plots as PNG and SVG): runs
     /// what the report needs and is missing, then compares the engines with
@@ -220,6 +225,12 @@ enum Command {
         /// No progress bars.
         #[arg(long)]
         quiet: bool,
+        /// Run only shard K/M of the report's runs (dealt by estimated cost
+        /// over all of them) into OUT/shards/K/, and print the `hardsoft
+        /// merge` commands; once merged, the command without --shard only
+        /// renders.
+        #[arg(long, value_name = "K/M")]
+        shard: Option<hardsoft_runner::shard::Shard>,
     },
     /// Write only the shared initial state of a scene (lattice, velocities,
     /// elastic thermalization).
@@ -367,16 +378,25 @@ fn real_main() -> anyhow::Result<bool> {
             Ok(passed)
         }
         Command::Bench(args) => bench_command(args),
-        Command::Calibrate { scene, out, force, quiet } => {
+        Command::Calibrate { scene, out, force, quiet, shard } => {
+            let spec = scene.clone();
             let (name, scene) = scenes::load(&scene)?;
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("calibrate-{name}")));
+            if let Some(shard) = shard {
+                println!("{}", calibrate::calibrate_share(&spec, &name, &scene, &out, shard, !quiet)?);
+                return Ok(true);
+            }
             let points = calibrate::calibrate(&name, &scene, &out, force, !quiet)?;
             print!("{}", calibrate::describe(&points));
             println!("wrote {}", out.join("calibration.csv").display());
             Ok(true)
         }
-        Command::Report { scene, out, quick, rerun_references, work_precision, quiet } => {
+        Command::Report { scene, out, quick, rerun_references, work_precision, quiet, shard } => {
             let opts = report::ReportOptions { out, quick, rerun_references, work_precision, progress: !quiet };
+            if let Some(shard) = shard {
+                println!("{}", report::report_share(&scene, &opts, shard)?);
+                return Ok(true);
+            }
             let r = report::report(&scene, &opts)?;
             println!(
                 "report written to {} and {} in {:.0} s; checks: {} passed, {} failed",

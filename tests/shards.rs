@@ -223,3 +223,56 @@ fn cluster_files_and_snapshots_of_merged_shards_are_the_single_run() {
     assert!(has("clusters.csv") && has("cluster_sizes.csv") && has("snapshots/"), "{:?}", files.keys());
     assert!(compared >= 10, "{compared} files compared");
 }
+
+/// A small calibration: 3D, N = 200, 4 replicas, two MD contact times,
+/// four α: one MD run (8 tasks) and two ED runs (16 tasks each).
+fn calibration_scene() -> String {
+    let rest = r#"replicas = 4
+engines = ["ed", "md"]
+[init]
+thermalize_collisions = 20
+[stop]
+tau = 1.0
+[md]
+tau_c0 = [0.1, 0.3]
+steps_per_contact = 20
+[output]
+samples = 20
+[calibrate]
+alpha = [0.1, 0.3, 0.5, 1.0]
+"#;
+    common::scene(3, 200, 0.25, 0.9, 5, rest)
+}
+
+#[test]
+fn a_sharded_calibration_merged_run_by_run_fits_as_the_single_one() {
+    let dir = workspace(&calibration_scene(), None);
+    let d = dir.path();
+    ok(d, &["calibrate", "scene.toml", "--out", "direct", "--quiet"]);
+    let mut merges = Vec::new();
+    for k in 1..=3 {
+        let said = ok(d, &["calibrate", "scene.toml", "--out", "sh", "--shard", &format!("{k}/3"), "--quiet"]);
+        assert!(!d.join("sh/calibration.csv").exists(), "a shard fits nothing");
+        merges = said.lines().filter_map(|l| l.trim().strip_prefix("hardsoft merge ")).map(String::from).collect();
+        assert!(said.contains("hardsoft calibrate scene.toml --out sh"), "{said}");
+    }
+    // The merge commands printed: one per run (the MD sweep, an ED grid
+    // per MD contact time).
+    assert_eq!(merges.len(), 3, "{merges:?}");
+    for m in &merges {
+        let mut args = vec!["merge"];
+        args.extend(m.split(' '));
+        ok(d, &args);
+    }
+    ok(d, &["calibrate", "scene.toml", "--out", "sh", "--quiet"]);
+    for f in ["calibration.csv", "calibration.json"] {
+        assert!(
+            std::fs::read(d.join("direct").join(f)).unwrap() == std::fs::read(d.join("sh").join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
+    // The fit took the merged runs as they were: nothing was run again.
+    let p: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("sh/nu0.25-r0.9/md/provenance.json")).unwrap()).unwrap();
+    assert_eq!(p["merged_from"].as_array().map(Vec::len), Some(3));
+}

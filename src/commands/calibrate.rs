@@ -2,27 +2,21 @@
 //! point and hands the folders to the calibration analysis
 //! ([`hardsoft_checks::calibration`]).
 
+use crate::commands::shards::{run_share, Planned};
 use anyhow::{bail, Context};
 pub use hardsoft_checks::calibration::describe;
 use hardsoft_checks::calibration::{self, CalibrationRecord, Point, PointRecord, COLUMNS};
 use hardsoft_core::scene::{Calibrate, EngineKind, Param};
 use hardsoft_core::Scene;
+use hardsoft_reports::data::finished_run_of;
 use hardsoft_runner::run::{self, RunOptions};
+use hardsoft_runner::shard::Shard;
 use hardsoft_series::{write_record, Cell, Table};
 use std::path::{Path, PathBuf};
 
-/// `hardsoft calibrate`: runs and fits every point, writes
-/// `calibration.csv` and `calibration.json` into `out`.
-pub fn calibrate(name: &str, scene: &Scene, out: &Path, force: bool, progress: bool) -> anyhow::Result<Vec<Point>> {
-    let cal = scene.calibrate.clone().unwrap_or_default();
-    let mut with_cal = scene.clone();
-    with_cal.calibrate = Some(cal.clone());
-    with_cal.validate().context("the scene cannot be calibrated")?;
-    if out.join("calibration.csv").exists() && !force {
-        bail!("{} already holds a calibration; choose another --out or pass --force", out.display());
-    }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let mut points = Vec::new();
+/// The calibration's points: the scene's own (ν, r), then each further
+/// volume fraction at its r, and each further restitution at its ν.
+fn grid(scene: &Scene, cal: &Calibrate) -> Vec<(f64, f64)> {
     let nus: Vec<f64> = std::iter::once(scene.volume_fraction).chain(cal.volume_fraction.iter().copied()).collect();
     let rs: Vec<f64> = std::iter::once(scene.restitution).chain(cal.restitution.iter().copied()).collect();
     let mut grid = Vec::new();
@@ -32,13 +26,96 @@ pub fn calibrate(name: &str, scene: &Scene, out: &Path, force: bool, progress: b
     for &r in rs.iter().skip(1) {
         grid.push((scene.volume_fraction, r));
     }
-    for (nu, r) in grid {
-        let mut sub = scene.clone();
-        sub.volume_fraction = nu;
-        sub.restitution = r;
-        sub.calibrate = None;
-        let dir = out.join(format!("nu{nu}-r{r}"));
-        points.extend(calibrate_point(name, &sub, &cal, &dir, progress)?);
+    grid
+}
+
+/// The scene of one point and its folder under `out`.
+fn point(scene: &Scene, (nu, r): (f64, f64), out: &Path) -> (Scene, PathBuf) {
+    let mut sub = scene.clone();
+    sub.volume_fraction = nu;
+    sub.restitution = r;
+    sub.calibrate = None;
+    (sub, out.join(format!("nu{nu}-r{r}")))
+}
+
+/// The scene's calibration settings, checked.
+fn settings(scene: &Scene) -> anyhow::Result<Calibrate> {
+    let cal = scene.calibrate.clone().unwrap_or_default();
+    let mut with_cal = scene.clone();
+    with_cal.calibrate = Some(cal.clone());
+    with_cal.validate().context("the scene cannot be calibrated")?;
+    Ok(cal)
+}
+
+/// The runs of one point: the MD sweep of contact times, then per MD case
+/// the ED `α` grid (its scene, the MD case's scene and folder).
+struct PointRuns {
+    md: Planned,
+    eds: Vec<(Planned, Scene, PathBuf)>,
+}
+
+fn point_runs(name: &str, scene: &Scene, cal: &Calibrate, dir: &Path) -> PointRuns {
+    let mut md_scene = scene.clone();
+    md_scene.engines = vec![EngineKind::Md];
+    let md_dir = dir.join("md");
+    let te0 = scene.enskog_time0();
+    let mut eds = Vec::new();
+    for case in md_scene.cases() {
+        let case_dir = if md_scene.is_sweep() { md_dir.join(&case.label) } else { md_dir.clone() };
+        let tc = case.scene.md_contact_time().expect("validated: [md] contact time");
+        let mut ed_scene = case.scene.clone();
+        ed_scene.engines = vec![EngineKind::Ed];
+        ed_scene.ed.tau_c0 = None;
+        ed_scene.ed.contact_time = Some(Param::Many(cal.alpha.iter().map(|a| a * tc).collect()));
+        let ed_dir = dir.join(format!("ed-tau_c0-{}", tc / te0));
+        eds.push((Planned { name: name.to_string(), scene: ed_scene, dir: ed_dir }, case.scene.clone(), case_dir));
+    }
+    PointRuns { md: Planned { name: name.to_string(), scene: md_scene, dir: md_dir }, eds }
+}
+
+/// `hardsoft calibrate SPEC --shard K/M`: shard K/M of every run of the
+/// calibration, dealt by cost over all of them, into `OUT/shards/K/`;
+/// returns the merge commands and the command that then only fits.
+pub fn calibrate_share(
+    spec: &str,
+    name: &str,
+    scene: &Scene,
+    out: &Path,
+    shard: Shard,
+    progress: bool,
+) -> anyhow::Result<String> {
+    let cal = settings(scene)?;
+    let mut runs = Vec::new();
+    for p in grid(scene, &cal) {
+        let (sub, dir) = point(scene, p, out);
+        let point = point_runs(name, &sub, &cal, &dir);
+        runs.push(point.md);
+        runs.extend(point.eds.into_iter().map(|(ed, _, _)| ed));
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let then = format!("hardsoft calibrate {spec} --out {}", out.display());
+    run_share(out, &runs, shard, progress, false, &then)
+}
+
+/// `hardsoft calibrate`: runs and fits every point, writes
+/// `calibration.csv` and `calibration.json` into `out`. Runs already
+/// finished in `out` (of the same scene: a merge of shards, or an earlier
+/// calibration) are fitted as they are.
+pub fn calibrate(name: &str, scene: &Scene, out: &Path, force: bool, progress: bool) -> anyhow::Result<Vec<Point>> {
+    let cal = settings(scene)?;
+    if out.join("calibration.csv").exists() && !force {
+        bail!("{} already holds a calibration; choose another --out or pass --force", out.display());
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut points = Vec::new();
+    for p in grid(scene, &cal) {
+        let (sub, dir) = point(scene, p, out);
+        let runs = point_runs(name, &sub, &cal, &dir);
+        ensure(&runs.md, progress)?;
+        for (ed, case_scene, case_dir) in &runs.eds {
+            ensure(ed, progress)?;
+            points.push(calibration::analyse(&sub, &cal, case_scene, case_dir, &ed.scene, &ed.dir)?);
+        }
     }
     let mut t = Table::new(&COLUMNS);
     for p in &points {
@@ -81,31 +158,11 @@ pub fn calibrate(name: &str, scene: &Scene, out: &Path, force: bool, progress: b
     Ok(points)
 }
 
-fn calibrate_point(
-    name: &str,
-    scene: &Scene,
-    cal: &Calibrate,
-    dir: &Path,
-    progress: bool,
-) -> anyhow::Result<Vec<Point>> {
-    // MD: the scene's sweep of contact times, one run.
-    let mut md_scene = scene.clone();
-    md_scene.engines = vec![EngineKind::Md];
-    let md_dir = dir.join("md");
-    let opts = |out: PathBuf| RunOptions { force: true, progress, ..RunOptions::new(out) };
-    run::run(name, &md_scene, &opts(md_dir.clone()))?;
-    let te0 = scene.enskog_time0();
-    let mut points = Vec::new();
-    for case in md_scene.cases() {
-        let case_dir = if md_scene.is_sweep() { md_dir.join(&case.label) } else { md_dir.clone() };
-        let tc = case.scene.md_contact_time().expect("validated: [md] contact time");
-        let mut ed_scene = case.scene.clone();
-        ed_scene.engines = vec![EngineKind::Ed];
-        ed_scene.ed.tau_c0 = None;
-        ed_scene.ed.contact_time = Some(Param::Many(cal.alpha.iter().map(|a| a * tc).collect()));
-        let ed_dir = dir.join(format!("ed-tau_c0-{}", tc / te0));
-        run::run(name, &ed_scene, &opts(ed_dir.clone()))?;
-        points.push(calibration::analyse(scene, cal, &case.scene, &case_dir, &ed_scene, &ed_dir)?);
+/// Runs `r` unless its folder holds a finished run of its scene.
+fn ensure(r: &Planned, progress: bool) -> anyhow::Result<()> {
+    if finished_run_of(&r.dir, &r.scene) {
+        return Ok(());
     }
-    Ok(points)
+    run::run(&r.name, &r.scene, &RunOptions { force: true, progress, ..RunOptions::new(&r.dir) })?;
+    Ok(())
 }

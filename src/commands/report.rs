@@ -2,6 +2,7 @@
 //! needs and is missing (scene runs, work-precision runs), then hands the
 //! folders to the renderer ([`hardsoft_reports::render`]).
 
+use crate::commands::shards::{run_share, Planned};
 use anyhow::{bail, Context};
 use hardsoft_core::scene::EngineKind;
 use hardsoft_core::Scene;
@@ -10,6 +11,7 @@ use hardsoft_reference::scenes;
 use hardsoft_reports::workprecision::{BinaryCurve, Settings};
 use hardsoft_reports::{calibration, data, stress, Plan, PlannedRun, ReportResult, WorkPrecisionRuns};
 use hardsoft_runner::run::{self, RunOptions};
+use hardsoft_runner::shard::Shard;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -106,10 +108,18 @@ fn check_out(out: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `hardsoft report SPEC`: a built-in or composite name, a scene file, or a
-/// finished run folder.
-pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> {
-    let started = Instant::now();
+/// What a report is of, and where it goes.
+struct Target {
+    spec: String,
+    path: PathBuf,
+    name: String,
+    inputs: Vec<Input>,
+    out: PathBuf,
+    calibration_dir: bool,
+    stress_dir: bool,
+}
+
+fn target(spec: &str, opts: &ReportOptions) -> anyhow::Result<Target> {
     let spec = ALIASES.iter().find(|(a, _)| *a == spec).map(|(_, n)| *n).unwrap_or(spec);
     let path = Path::new(spec);
     let calibration_dir = calibration::is_calibration_dir(path);
@@ -122,12 +132,73 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
         _ => PathBuf::from("reports").join(if opts.quick { format!("{name}-quick") } else { name.clone() }),
     };
     check_out(&out)?;
+    Ok(Target { spec: spec.to_string(), path: path.to_path_buf(), name, inputs, out, calibration_dir, stress_dir })
+}
+
+/// The scene a report runs for `s` (`--quick` makes it smaller), and the note that says so.
+fn scene_of(s: &Scene, opts: &ReportOptions) -> (Scene, Option<String>) {
+    if opts.quick {
+        quick_scene(s)
+    } else {
+        (s.clone(), None)
+    }
+}
+
+/// Whether the report of `input` (a run of `scene`) has work-precision diagrams.
+fn wants_work_precision(input: &Input, scene: &Scene, opts: &ReportOptions) -> bool {
+    match opts.work_precision {
+        Some(b) => b && scene.has_engine(EngineKind::Md),
+        None => matches!(input, Input::Scene(n, _) if n == "fig2-right"),
+    }
+}
+
+/// `hardsoft report SPEC --shard K/M`: runs shard K/M of every run the
+/// report needs (its scenes' and their work-precision runs), dealt by
+/// cost over all of them, into `OUT/shards/K/`; returns the merge
+/// commands to run once every shard is done, and the report's command.
+pub fn report_share(spec: &str, opts: &ReportOptions, shard: Shard) -> anyhow::Result<String> {
+    let t = target(spec, opts)?;
+    let mut runs = Vec::new();
+    for input in &t.inputs {
+        let Input::Scene(n, s) = input else {
+            bail!("{} is a run folder: a report of it runs nothing, so it has no shards", t.path.display());
+        };
+        let scene = scene_of(s, opts).0;
+        if wants_work_precision(input, &scene, opts) {
+            let settings = Settings::for_scene(&scene, opts.quick);
+            let wp_dir = t.out.join("runs").join(format!("{n}-wp"));
+            for (name, toml, sub) in settings.runs() {
+                let scene = Scene::from_toml(&toml).with_context(|| format!("work-precision scene {name}"))?;
+                runs.push(Planned { name: name.to_string(), scene, dir: wp_dir.join(sub) });
+            }
+        }
+        runs.push(Planned { name: n.clone(), scene, dir: t.out.join("runs").join(n) });
+    }
+    if runs.is_empty() {
+        bail!("{}: this report runs nothing, so it has no shards", t.spec);
+    }
+    let mut then = format!("hardsoft report {} --out {}", t.spec, t.out.display());
+    if opts.quick {
+        then.push_str(" --quick");
+    }
+    if let Some(b) = opts.work_precision {
+        then.push_str(&format!(" --work-precision {b}"));
+    }
+    std::fs::create_dir_all(&t.out).with_context(|| format!("cannot create {}", t.out.display()))?;
+    run_share(&t.out, &runs, shard, opts.progress, opts.rerun_references, &then)
+}
+
+/// `hardsoft report SPEC`: a built-in or composite name, a scene file, or a
+/// finished run folder.
+pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> {
+    let started = Instant::now();
+    let Target { spec, path, name, inputs, out, calibration_dir, stress_dir } = target(spec, opts)?;
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     if inputs.len() > 1 {
         // Side by side: a single-replica ED run uses one core.
         inputs.par_iter().try_for_each(|input| match input {
             Input::Scene(n, s) => {
-                let scene = if opts.quick { quick_scene(s).0 } else { (**s).clone() };
+                let scene = scene_of(s, opts).0;
                 ensure_run(n, &scene, &out.join("runs").join(n), &ReportOptions { progress: false, ..opts.clone() })
             }
             Input::RunDir(_) => Ok(()),
@@ -138,17 +209,13 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
         let (run_name, dir, note, scene) = match input {
             Input::RunDir(p) => (name.clone(), p.clone(), None, read_scene(p)?),
             Input::Scene(n, s) => {
-                let (scene, note) = if opts.quick { quick_scene(s) } else { ((**s).clone(), None) };
+                let (scene, note) = scene_of(s, opts);
                 let dir = out.join("runs").join(n);
                 ensure_run(n, &scene, &dir, opts)?;
                 (n.clone(), dir, note, scene)
             }
         };
-        let want_wp = match opts.work_precision {
-            Some(b) => b && scene.has_engine(EngineKind::Md),
-            None => matches!(input, Input::Scene(n, _) if n == "fig2-right"),
-        };
-        let work_precision = if want_wp {
+        let work_precision = if wants_work_precision(input, &scene, opts) {
             let settings = Settings::for_scene(&scene, opts.quick);
             let wp_dir = out.join("runs").join(format!("{run_name}-wp"));
             let binary = work_precision_runs(&settings, &wp_dir, opts)?;
@@ -160,12 +227,12 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
     }
     let plan = Plan {
         name,
-        spec: spec.to_string(),
+        spec,
         out,
         quick: opts.quick,
         runs,
-        calibration_dir: calibration_dir.then(|| path.to_path_buf()),
-        stress_dir: stress_dir.then(|| path.to_path_buf()),
+        calibration_dir: calibration_dir.then(|| path.clone()),
+        stress_dir: stress_dir.then(|| path.clone()),
     };
     hardsoft_reports::render(&plan, started)
 }

@@ -73,6 +73,8 @@ pub struct RunIdentity {
     pub command_line: Vec<String>,
     /// The slice of the run's tasks this process runs (`--shard K/M`).
     pub shard: Option<crate::shard::Shard>,
+    /// The shard's tasks when dealt over several runs.
+    pub shard_deal: Option<crate::shard::Deal>,
 }
 
 impl RunIdentity {
@@ -92,6 +94,9 @@ impl RunIdentity {
         let (k, m) = self.shard.map_or((0, 0), |s| (s.k, s.m));
         e.usize(k);
         e.usize(m);
+        let deal = self.shard_deal.clone().unwrap_or(crate::shard::Deal { tasks: Vec::new(), holders: Vec::new() });
+        e.strings(&deal.tasks);
+        e.seq(&deal.holders, |e, k| e.usize(*k));
         e
     }
 
@@ -145,6 +150,8 @@ impl RunIdentity {
         let state = d.string()?;
         let command_line = d.strings()?;
         let (k, m) = (d.usize()?, d.usize()?);
+        let tasks = d.strings()?;
+        let holders = d.seq(8, |d| d.usize())?;
         Ok(Self {
             name,
             scene_toml,
@@ -154,6 +161,7 @@ impl RunIdentity {
             build,
             command_line,
             shard: (m > 0).then_some(crate::shard::Shard { k, m }),
+            shard_deal: (!tasks.is_empty()).then_some(crate::shard::Deal { tasks, holders }),
         })
     }
 }

@@ -75,8 +75,12 @@ pub fn merge(out: &Path, dirs: &[PathBuf]) -> anyhow::Result<RunResult> {
     check_tasks(&scene, &given)?;
     let tmp = beside(out)?;
     let result = gather(&tmp, &given).and_then(|()| {
-        let identity =
-            RunIdentity { shard: None, command_line: std::env::args().collect(), ..given[0].identity.clone() };
+        let identity = RunIdentity {
+            shard: None,
+            shard_deal: None,
+            command_line: std::env::args().collect(),
+            ..given[0].identity.clone()
+        };
         crate::run::assemble_from_records(&identity.name, &scene, &tmp, &identity)
     });
     // A run whose engines failed is still merged (summary.json says so,
@@ -191,10 +195,13 @@ fn check_tasks(scene: &Scene, given: &[Given]) -> anyhow::Result<()> {
     let missing: Vec<&str> = expected.iter().map(String::as_str).filter(|k| !held.contains_key(k)).collect();
     if !missing.is_empty() {
         let mut s = format!("tasks missing: {} ({} of {})", missing.join(", "), missing.len(), expected.len());
-        let m = given[0].record.m;
-        if given.iter().all(|g| g.record.m == m) {
-            let absent: Vec<String> =
-                (1..=m).filter(|k| !given.iter().any(|g| g.record.k == *k)).map(|k| format!("{k}/{m}")).collect();
+        let (m, holders) = (given[0].record.m, &given[0].record.shards_of_run);
+        if given.iter().all(|g| g.record.m == m && g.record.shards_of_run == *holders) {
+            let absent: Vec<String> = holders
+                .iter()
+                .filter(|k| !given.iter().any(|g| g.record.k == **k))
+                .map(|k| format!("{k}/{m}"))
+                .collect();
             if !absent.is_empty() {
                 s.push_str(&format!("; shard {} not given", absent.join(", ")));
             }

@@ -6,7 +6,7 @@ use crate::checkpoint::{load_table, save_table};
 use crate::driver::progress_bar;
 use crate::ed::run_ed;
 use crate::reference::{recorded_reference, recording, reference_options, run_reference};
-use crate::shard::{task_key, Selection, Shard};
+use crate::shard::{task_key, Deal, Selection, Shard};
 use crate::state::obtain_state;
 use anyhow::{bail, Context};
 use hardsoft_core::scene::Case;
@@ -45,6 +45,9 @@ pub struct RunOptions {
     /// Run only this slice of the tasks, into a shard folder for
     /// `hardsoft merge` ([`crate::shard`]).
     pub shard: Option<Shard>,
+    /// With `shard`: the tasks of this run in a deal over several runs
+    /// ([`crate::shard::deal`]) instead of the scene's own deal.
+    pub shard_deal: Option<Deal>,
 }
 
 impl RunOptions {
@@ -60,6 +63,7 @@ impl RunOptions {
             rerun_references: false,
             resume: false,
             shard: None,
+            shard_deal: None,
         }
     }
 }
@@ -75,7 +79,7 @@ pub struct RunResult {
 
 pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunResult> {
     let selection = match opts.shard {
-        Some(s) => Selection::of_shard(scene, s)?,
+        Some(s) => Selection::of_shard(scene, s, opts.shard_deal.as_ref())?,
         None => Selection::all(),
     };
     // A missing reference binary is found before any work is done (unless
@@ -101,6 +105,7 @@ pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunRe
         build: RunIdentity::this_build(),
         command_line: std::env::args().collect(),
         shard: opts.shard,
+        shard_deal: opts.shard_deal.clone(),
     };
     let ck = Checkpoints::open(&opts.out, &identity, scene.output.checkpoint_minutes, opts.resume)?;
     execute(name, scene, opts, ck, &selection)
@@ -167,6 +172,7 @@ pub fn resume(out: &Path, progress: bool) -> anyhow::Result<RunResult> {
         break_tc_rule: id.break_tc_rule,
         resume: true,
         shard: id.shard,
+        shard_deal: id.shard_deal.clone(),
         ..RunOptions::new(out)
     };
     run(&id.name, &scene, &opts)
@@ -245,12 +251,12 @@ fn run_dim<const D: usize>(
         let case_dir = if scene.is_sweep() { out.join(&case.label) } else { out.clone() };
         cases.push(run_case::<D>(name, scene, case, ci, &case_dir, &starts, opts, ck, selection)?);
     }
-    if let Some(shard) = selection.shard {
+    if selection.shard.is_some() {
         let states = starts.iter().enumerate().filter_map(|(k, s)| s.as_ref().map(|s| (k, s.sha.clone()))).collect();
         let done = cases.iter().enumerate().flat_map(|(ci, per)| {
             per.iter().enumerate().flat_map(move |(k, os)| os.iter().map(move |o| ((ci, k, o.kind), o.error.clone())))
         });
-        let record = crate::shard::finish(ck, name, scene, shard, states, done.collect(), started)?;
+        let record = crate::shard::finish(ck, name, scene, selection, states, done.collect(), started)?;
         return Ok(RunResult { out: out.clone(), summary: None, shard: Some(record) });
     }
     let starts: Vec<Start<D>> = starts.into_iter().map(|s| s.expect("a whole run makes every state")).collect();

@@ -113,31 +113,68 @@ pub fn partition(scene: &Scene, m: usize) -> anyhow::Result<Vec<Vec<PlannedTask>
             all.len()
         );
     }
-    let state_s = state_work(scene).seconds();
+    Ok(deal(&[scene], m)?.into_iter().map(|mut runs| runs.swap_remove(0)).collect())
+}
+
+/// The tasks of several runs (a command made of runs: a report of
+/// several scenes, a calibration) dealt together into `m` shards, by the
+/// rule of the module notes: `[shard][run]` → that run's tasks in that
+/// shard, in run order. Refuses more shards than tasks.
+pub fn deal(scenes: &[&Scene], m: usize) -> anyhow::Result<Vec<Vec<Vec<PlannedTask>>>> {
+    let all: Vec<(usize, PlannedTask)> =
+        scenes.iter().enumerate().flat_map(|(r, s)| tasks(s).into_iter().map(move |t| (r, t))).collect();
+    if m == 0 || m > all.len() {
+        anyhow::bail!("--shard K/{m}: the runs have {} tasks in all; M can be 1 to {}", all.len(), all.len());
+    }
+    let state_s: Vec<f64> = scenes.iter().map(|s| state_work(s).seconds()).collect();
     let mut order: Vec<usize> = (0..all.len()).collect();
-    order.sort_by(|&a, &b| all[b].cost_s.total_cmp(&all[a].cost_s).then(a.cmp(&b)));
+    order.sort_by(|&a, &b| all[b].1.cost_s.total_cmp(&all[a].1.cost_s).then(a.cmp(&b)));
     let mut load = vec![0.0f64; m];
-    let mut replicas: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); m];
+    let mut replicas: Vec<BTreeSet<(usize, usize)>> = vec![BTreeSet::new(); m];
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); m];
     for i in order {
-        let t = &all[i];
-        let after = |s: usize| load[s] + t.cost_s + if replicas[s].contains(&t.replica) { 0.0 } else { state_s };
+        let (r, t) = &all[i];
+        let state = (*r, t.replica);
+        let after = |s: usize| load[s] + t.cost_s + if replicas[s].contains(&state) { 0.0 } else { state_s[*r] };
         // Every shard gets a task before any gets a second.
         let s = match members.iter().position(Vec::is_empty) {
             Some(empty) => empty,
             None => (0..m).min_by(|&a, &b| after(a).total_cmp(&after(b)).then(a.cmp(&b))).expect("m ≥ 1"),
         };
         load[s] = after(s);
-        replicas[s].insert(t.replica);
+        replicas[s].insert(state);
         members[s].push(i);
     }
     Ok(members
         .into_iter()
         .map(|mut idx| {
             idx.sort_unstable();
-            idx.into_iter().map(|i| all[i].clone()).collect()
+            let mut runs = vec![Vec::new(); scenes.len()];
+            for i in idx {
+                runs[all[i].0].push(all[i].1.clone());
+            }
+            runs
         })
         .collect())
+}
+
+/// The tasks of one run in one shard of a deal over several runs
+/// ([`deal`]), as `hardsoft run` is given them: their keys, and which of
+/// the M shards hold tasks of this run (the others have no folder of it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Deal {
+    pub tasks: Vec<String>,
+    pub holders: Vec<usize>,
+}
+
+impl Deal {
+    /// Shard `k`'s part of run `run` in `dealt` (from [`deal`]).
+    pub fn of(dealt: &[Vec<Vec<PlannedTask>>], run: usize, k: usize) -> Self {
+        Self {
+            tasks: dealt[k - 1][run].iter().map(PlannedTask::key).collect(),
+            holders: (1..=dealt.len()).filter(|&j| !dealt[j - 1][run].is_empty()).collect(),
+        }
+    }
 }
 
 /// The tasks of shard `shard` of `scene`.
@@ -150,6 +187,8 @@ pub fn shard_tasks(scene: &Scene, shard: Shard) -> anyhow::Result<Vec<PlannedTas
 #[derive(Clone, Debug)]
 pub(crate) struct Selection {
     pub shard: Option<Shard>,
+    /// The shards (1..M) that hold tasks of this run.
+    pub holders: Vec<usize>,
     /// The shard's tasks (`None`: every task).
     pub tasks: Option<Vec<PlannedTask>>,
     /// Every task must come from its record; none is run.
@@ -158,15 +197,28 @@ pub(crate) struct Selection {
 
 impl Selection {
     pub fn all() -> Self {
-        Self { shard: None, tasks: None, records_only: false }
+        Self { shard: None, holders: Vec::new(), tasks: None, records_only: false }
     }
 
     pub fn records() -> Self {
         Self { records_only: true, ..Self::all() }
     }
 
-    pub fn of_shard(scene: &Scene, shard: Shard) -> anyhow::Result<Self> {
-        Ok(Self { shard: Some(shard), tasks: Some(shard_tasks(scene, shard)?), records_only: false })
+    /// Shard `shard` of the scene's own deal, or of a deal over several
+    /// runs (`dealt`).
+    pub fn of_shard(scene: &Scene, shard: Shard, dealt: Option<&Deal>) -> anyhow::Result<Self> {
+        let (tasks, holders) = match dealt {
+            None => (shard_tasks(scene, shard)?, (1..=shard.m).collect()),
+            Some(d) => {
+                let all = self::tasks(scene);
+                let picked: Vec<PlannedTask> = all.iter().filter(|t| d.tasks.contains(&t.key())).cloned().collect();
+                if picked.len() != d.tasks.len() {
+                    bail!("shard {shard}: the tasks {:?} are not all tasks of the scene", d.tasks);
+                }
+                (picked, d.holders.clone())
+            }
+        };
+        Ok(Self { shard: Some(shard), holders, tasks: Some(tasks), records_only: false })
     }
 
     pub fn wants(&self, case: usize, replica: usize, engine: EngineKind) -> bool {
@@ -210,12 +262,13 @@ pub(crate) fn finish(
     ck: &Checkpoints,
     name: &str,
     scene: &Scene,
-    shard: Shard,
+    selection: &Selection,
     states: Vec<(usize, String)>,
     done: Vec<((usize, usize, EngineKind), Option<String>)>,
     started: Instant,
 ) -> anyhow::Result<ShardRecord> {
-    let planned = shard_tasks(scene, shard)?;
+    let shard = selection.shard.expect("a shard's selection");
+    let planned = selection.tasks.clone().unwrap_or_default();
     let mut tasks = Vec::new();
     let mut failure = None;
     for t in &planned {
@@ -249,6 +302,7 @@ pub(crate) fn finish(
         machine: Machine::this(),
         scene: name.to_string(),
         scene_sha256: scene_sha256(scene),
+        shards_of_run: selection.holders.clone(),
         simd: Some(crate::run::simd_name()),
         status: Status::from_failed(failure.is_some()),
         tasks,

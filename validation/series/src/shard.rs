@@ -31,6 +31,10 @@ pub struct ShardRecord {
     pub scene: String,
     /// SHA-256 of the resolved scene (`scene.toml`).
     pub scene_sha256: String,
+    /// The shards (K of 1..M) that hold tasks of this run: all M for a
+    /// run's own deal; in a deal over several runs (a report of several
+    /// scenes, a calibration), those that got some of this run's.
+    pub shards_of_run: Vec<usize>,
     pub simd: Option<String>,
     pub status: Status,
     /// This shard's tasks, in run order.
