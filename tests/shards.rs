@@ -276,3 +276,29 @@ fn a_sharded_calibration_merged_run_by_run_fits_as_the_single_one() {
         serde_json::from_slice(&std::fs::read(d.join("sh/nu0.25-r0.9/md/provenance.json")).unwrap()).unwrap();
     assert_eq!(p["merged_from"].as_array().map(Vec::len), Some(3));
 }
+
+#[test]
+fn a_sharded_report_merged_renders_from_the_merged_run() {
+    let dir = workspace(&scene_3d(11), None);
+    let d = dir.path();
+    let mut said = String::new();
+    for k in 1..=2 {
+        said = ok(d, &["report", "scene.toml", "--out", "rep", "--shard", &format!("{k}/2"), "--quiet"]);
+        assert!(!d.join("rep/report.html").exists(), "a shard renders nothing");
+    }
+    let merge =
+        said.lines().find_map(|l| l.trim().strip_prefix("hardsoft merge ")).expect("a merge command").to_string();
+    assert_eq!(merge, "rep/runs/scene rep/shards/1/runs/scene rep/shards/2/runs/scene");
+    assert!(said.contains("hardsoft report scene.toml --out rep"), "{said}");
+    let mut args = vec!["merge"];
+    args.extend(merge.split(' '));
+    ok(d, &args);
+    ok(d, &["run", "scene.toml", "--out", "full", "--quiet"]);
+    common::assert_same_folders(&d.join("full"), &d.join("rep/runs/scene"), "the report's run", &MERGE_FIELDS);
+    ok(d, &["report", "scene.toml", "--out", "rep", "--quiet"]);
+    assert!(d.join("rep/report.html").is_file());
+    // Rendered from the merged run, not a new one.
+    let p: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("rep/runs/scene/provenance.json")).unwrap()).unwrap();
+    assert_eq!(p["merged_from"].as_array().map(Vec::len), Some(2));
+}
