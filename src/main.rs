@@ -89,7 +89,11 @@ enum Command {
         scene: Option<String>,
         /// Continue the interrupted run in DIR from its checkpoint (scene and
         /// options are the ones it was started with).
-        #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "out", "state", "frame", "force", "rerun_references"])]
+        #[arg(
+            long,
+            value_name = "DIR",
+            conflicts_with_all = ["scene", "out", "state", "frame", "force", "rerun_references", "shard"]
+        )]
         resume: Option<PathBuf>,
         /// Output folder [default: runs/<scene name>].
         #[arg(long)]
@@ -112,6 +116,24 @@ enum Command {
         /// reference/data/.
         #[arg(long)]
         rerun_references: bool,
+        /// Run only the K-th of M slices of the run's tasks (replica × case ×
+        /// engine), balanced by estimated cost, into a shard folder (shard.json
+        /// lists its tasks); put the M shards together with `hardsoft merge`.
+        /// An interrupted shard continues with `--resume DIR`.
+        #[arg(long, value_name = "K/M")]
+        shard: Option<hardsoft_runner::shard::Shard>,
+    },
+    /// Put the shards of one run (`hardsoft run SCENE --shard K/M`, K = 1..M)
+    /// together into OUT: the folder a single `hardsoft run` writes, every
+    /// data file byte-identical; provenance.json lists the shards
+    /// (`merged_from`). Shards of another scene or build, missing or
+    /// duplicated tasks are refused, naming them, and nothing is written.
+    Merge {
+        /// The merged run's folder (must not exist, or be empty).
+        out: PathBuf,
+        /// The shard folders, in any order.
+        #[arg(required = true, value_name = "SHARD_DIR")]
+        shards: Vec<PathBuf>,
     },
     /// Recorded LAMMPS/LIGGGHTS runs of built-in scenes (reference/data/).
     Reference {
@@ -176,6 +198,11 @@ enum Command {
         /// No progress bars.
         #[arg(long)]
         quiet: bool,
+        /// Run only shard K/M of the calibration's runs (dealt by estimated
+        /// cost over all of them) into OUT/shards/K/, and print the `hardsoft
+        /// merge` commands; once merged, the command without --shard only fits.
+        #[arg(long, value_name = "K/M")]
+        shard: Option<hardsoft_runner::shard::Shard>,
     },
     /// Render a report (report.html, report.md, plots as PNG and SVG): runs
     /// what the report needs and is missing, then compares the engines with
@@ -202,6 +229,12 @@ enum Command {
         /// No progress bars.
         #[arg(long)]
         quiet: bool,
+        /// Run only shard K/M of the report's runs (dealt by estimated cost
+        /// over all of them) into OUT/shards/K/, and print the `hardsoft
+        /// merge` commands; once merged, the command without --shard only
+        /// renders.
+        #[arg(long, value_name = "K/M")]
+        shard: Option<hardsoft_runner::shard::Shard>,
     },
     /// Write only the shared initial state of a scene (lattice, velocities,
     /// elastic thermalization).
@@ -309,8 +342,23 @@ fn real_main() -> anyhow::Result<bool> {
     // A path the CPU lacks is refused before anything is written.
     hardsoft_core::SimdPath::chosen()?;
     match cli.command {
-        Command::Run { scene, resume, out, state, frame, force, quiet, rerun_references } => {
-            run_command(scene, resume, out, (state, frame), force, quiet, rerun_references)
+        Command::Run { scene, resume, out, state, frame, force, quiet, rerun_references, shard } => {
+            let opts = run::RunOptions {
+                state,
+                frame,
+                force,
+                progress: !quiet,
+                rerun_references,
+                shard,
+                ..run::RunOptions::new("")
+            };
+            run_command(scene, resume, out, opts)
+        }
+        Command::Merge { out, shards } => {
+            let result = hardsoft_runner::merge::merge(&out, &shards)?;
+            println!("{}", run::describe(&result));
+            println!("merged {} shards", shards.len());
+            Ok(true)
         }
         Command::Reference { action: ReferenceAction::Record { scene, code, data, quiet } } => {
             let (name, s) = scenes::load(&scene)?;
@@ -348,16 +396,25 @@ fn real_main() -> anyhow::Result<bool> {
             Ok(passed)
         }
         Command::Bench(args) => bench_command(args),
-        Command::Calibrate { scene, out, force, quiet } => {
+        Command::Calibrate { scene, out, force, quiet, shard } => {
+            let spec = scene.clone();
             let (name, scene) = scenes::load(&scene)?;
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("calibrate-{name}")));
+            if let Some(shard) = shard {
+                println!("{}", calibrate::calibrate_share(&spec, &name, &scene, &out, shard, !quiet)?);
+                return Ok(true);
+            }
             let points = calibrate::calibrate(&name, &scene, &out, force, !quiet)?;
             print!("{}", calibrate::describe(&points));
             println!("wrote {}", out.join("calibration.csv").display());
             Ok(true)
         }
-        Command::Report { scene, out, quick, rerun_references, work_precision, quiet } => {
+        Command::Report { scene, out, quick, rerun_references, work_precision, quiet, shard } => {
             let opts = report::ReportOptions { out, quick, rerun_references, work_precision, progress: !quiet };
+            if let Some(shard) = shard {
+                println!("{}", report::report_share(&scene, &opts, shard)?);
+                return Ok(true);
+            }
             let r = report::report(&scene, &opts)?;
             println!(
                 "report written to {} and {} in {:.0} s; checks: {} passed, {} failed",
@@ -386,26 +443,15 @@ fn run_command(
     scene: Option<String>,
     resume: Option<PathBuf>,
     out: Option<PathBuf>,
-    (state, frame): (Option<PathBuf>, Option<usize>),
-    force: bool,
-    quiet: bool,
-    rerun_references: bool,
+    opts: run::RunOptions,
 ) -> anyhow::Result<bool> {
     hardsoft_runner::checkpoint::install_signal_handlers();
     let result = match (resume, scene) {
-        (Some(dir), _) => run::resume(&dir, !quiet)?,
+        (Some(dir), _) => run::resume(&dir, opts.progress)?,
         (None, Some(scene)) => {
             let (name, scene) = scenes::load(&scene)?;
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&name));
-            let opts = run::RunOptions {
-                state,
-                frame,
-                force,
-                progress: !quiet,
-                rerun_references,
-                ..run::RunOptions::new(out)
-            };
-            run::run(&name, &scene, &opts)?
+            run::run(&name, &scene, &run::RunOptions { out, ..opts })?
         }
         (None, None) => anyhow::bail!("give a SCENE, or --resume DIR"),
     };
