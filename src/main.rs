@@ -199,6 +199,11 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Bring the log of a LAMMPS or LIGGGHTS run of an exported deck (run
+    /// by hand, on any machine, on any number of MPI ranks) back as the
+    /// code's series (lammps.csv / liggghts.csv), checked against the scene
+    /// and the initial state's SHA-256 that the deck wrote into the log.
+    Import(ImportArgs),
     /// Write only the shared initial state of a scene (lattice, velocities,
     /// elastic thermalization).
     Init {
@@ -211,6 +216,29 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+}
+
+// The options of `hardsoft import` (its help text is the variant's).
+#[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("target").required(true).args(["out", "into"])))]
+struct ImportArgs {
+    /// `lammps` or `liggghts`.
+    code: String,
+    /// The code's log (log.lammps / log.liggghts) of a deck written by
+    /// `hardsoft export`.
+    log: PathBuf,
+    /// Check the deck against this scene (file or built-in name) [default:
+    /// the scene the deck carries].
+    #[arg(long)]
+    scene: Option<String>,
+    /// Write a new run folder holding the code's series.
+    #[arg(long, value_name = "RUN_DIR")]
+    out: Option<PathBuf>,
+    /// Add the series to this finished run folder (same scene and initial
+    /// state, one replica, no sweep), e.g. the ED run, so that `hardsoft
+    /// report RUN_DIR` compares them.
+    #[arg(long, value_name = "RUN_DIR")]
+    into: Option<PathBuf>,
 }
 
 // The options of `hardsoft bench` (its help text is the variant's).
@@ -322,9 +350,10 @@ fn real_main() -> anyhow::Result<bool> {
             }
             Ok(true)
         }
+        Command::Import(args) => import_command(args),
         Command::Export { code, scene, out, state, quiet } => {
-            let (_, scene) = scenes::load(&scene)?;
-            let deck = hardsoft_runner::reference::export(&code, &scene, &out, state.as_deref(), !quiet)?;
+            let (name, scene) = scenes::load(&scene)?;
+            let deck = hardsoft_runner::reference::export(&code, &name, &scene, &out, state.as_deref(), !quiet)?;
             println!("{deck}");
             Ok(true)
         }
@@ -426,6 +455,28 @@ fn reference_compare(
             println!("  {:<40} {:e} ({} rows)", r.file, r.max_rel_energy, r.rows);
         }
     }
+    Ok(true)
+}
+
+/// `hardsoft import`: a reference code's log back into a run folder.
+fn import_command(args: ImportArgs) -> anyhow::Result<bool> {
+    use hardsoft_runner::import::{import, Target};
+    let code: hardsoft_reference::ReferenceCode = args.code.parse().context("hardsoft import CODE")?;
+    let scene = args.scene.as_deref().map(scenes::load).transpose()?;
+    let target = match (args.out, args.into) {
+        (Some(out), None) => Target::Out(out),
+        (None, Some(into)) => Target::Into(into),
+        _ => anyhow::bail!("give one of --out RUN_DIR or --into RUN_DIR"),
+    };
+    let r = import(code, &args.log, scene, &target)?;
+    println!(
+        "imported {} ({}, {} MPI ranks, {} rows) into {}",
+        r.csv.display(),
+        r.version,
+        r.ranks,
+        r.rows,
+        r.dir.display()
+    );
     Ok(true)
 }
 

@@ -29,6 +29,7 @@ pub mod liggghts;
 pub mod log;
 pub mod recorded;
 pub mod scenes;
+pub mod stamp;
 
 use anyhow::{bail, Context};
 pub use code::Code;
@@ -249,6 +250,8 @@ pub struct ExportedDeck {
     pub schedule: Vec<u64>,
     /// The command that runs the deck by hand in `dir`.
     pub command: Vec<String>,
+    /// What the deck says of itself for `hardsoft import` ([`stamp`]).
+    pub stamp: stamp::Stamp,
 }
 
 /// What [`run`] returns.
@@ -452,6 +455,18 @@ pub fn export<const D: usize>(
     dir: &Path,
     options: &ReferenceOptions,
 ) -> anyhow::Result<ExportedDeck> {
+    export_named(code, None, scene, state, dir, options)
+}
+
+/// [`export`], with the scene's name in the deck's [`stamp`].
+pub fn export_named<const D: usize>(
+    code: ReferenceCode,
+    scene_name: Option<&str>,
+    scene: &Scene,
+    state: &State<D>,
+    dir: &Path,
+    options: &ReferenceOptions,
+) -> anyhow::Result<ExportedDeck> {
     let mut p = deck_parameters(code, scene, state)?;
     let grid = match sampling_grid(scene) {
         Grid::Times(ts) => ts,
@@ -489,6 +504,14 @@ pub fn export<const D: usize>(
         grid,
         schedule,
         command: Vec::new(),
+        stamp: stamp::Stamp {
+            code: code.name().to_string(),
+            scene_name: scene_name.map(str::to_string),
+            initial_state_sha256: hardsoft_core::state::sha256_hex(state.to_text().as_bytes()),
+            time0: state.time,
+            hardsoft_version: env!("CARGO_PKG_VERSION").to_string(),
+            hardsoft_commit: hardsoft_series::provenance::GIT_COMMIT.to_string(),
+        },
     };
     deck.command = hand_command(code, options);
     write_atomic(&deck.input, input_deck(scene, &deck).as_bytes())?;
@@ -559,9 +582,12 @@ fn input_deck(scene: &Scene, deck: &ExportedDeck) -> String {
         ),
     );
     s.push_str("#\n");
-    comment(&mut s, "The hardsoft scene (resolved, defaults filled in):");
-    let scene_text: String = scene.to_toml().lines().map(|l| format!("  {l}\n")).collect();
-    comment(&mut s, &scene_text);
+    comment(
+        &mut s,
+        "Read back by `hardsoft import` from the log (the code echoes these lines into it): the run's\n\
+         identity, then the hardsoft scene (resolved, defaults filled in).",
+    );
+    s.push_str(&stamp::stamp_lines(&deck.stamp, scene));
     s.push_str("#\n");
     comment(
         &mut s,
@@ -803,6 +829,25 @@ fn tail(text: &str, n: usize) -> String {
 /// One row per grid time from the thermo output of the deck's schedule.
 pub fn table_from_log(scene: &Scene, deck: &ExportedDeck, parsed: &log::ThermoLog) -> anyhow::Result<Table> {
     let p = &deck.parameters;
+    let at = OutputSteps { particles: p.particles, dim: p.dim, time0: p.time0, dt: p.dt, schedule: &deck.schedule };
+    table_from_thermo(scene, &at, parsed)
+}
+
+/// What turns thermo rows into the series: the steps of the sampling grid
+/// and the numbers that convert them.
+pub struct OutputSteps<'a> {
+    pub particles: usize,
+    pub dim: usize,
+    /// Simulated time of step 0.
+    pub time0: f64,
+    pub dt: f64,
+    /// Step of each grid time ([`output_schedule`]).
+    pub schedule: &'a [u64],
+}
+
+/// [`table_from_log`] from the output steps alone (no deck at hand: a log
+/// brought back by `hardsoft import`).
+pub fn table_from_thermo(scene: &Scene, p: &OutputSteps, parsed: &log::ThermoLog) -> anyhow::Result<Table> {
     let n = p.particles as f64;
     let rows = parsed.rows_by_step();
     let col = |name: &str| -> anyhow::Result<usize> {
@@ -828,7 +873,7 @@ pub fn table_from_log(scene: &Scene, deck: &ExportedDeck, parsed: &log::ThermoLo
     };
     let k0 = value(0)?[ke_col];
     let mut table = Table::new(&COLUMNS);
-    for &step in &deck.schedule {
+    for &step in p.schedule {
         let r = value(step)?;
         let t = p.time0 + step as f64 * p.dt;
         let ke = r[ke_col];

@@ -89,6 +89,13 @@ pub fn load(name: &str, dir: &Path, recorded: &[(String, PathBuf)]) -> anyhow::R
         let case_summary = summary.cases().get(ci);
         let mut engines = Vec::new();
         let mut names: Vec<String> = case.scene.engine_names().iter().map(|s| s.to_string()).collect();
+        // A series added to the run later (`hardsoft import --into`) is
+        // listed in summary.json only.
+        for e in case_summary.map(|c| c.engines.keys()).into_iter().flatten() {
+            if !names.contains(e) {
+                names.push(e.clone());
+            }
+        }
         for (e, _) in recorded {
             if !names.contains(e) {
                 names.push(e.clone());
@@ -101,7 +108,10 @@ pub fn load(name: &str, dir: &Path, recorded: &[(String, PathBuf)]) -> anyhow::R
                     let src = format!("recorded reference {}", p.display());
                     (p, src)
                 }
-                None => (case_dir.clone(), "this run".to_string()),
+                None if case.scene.engine_names().contains(&engine.as_str()) => {
+                    (case_dir.clone(), "this run".to_string())
+                }
+                None => (case_dir.clone(), "imported (hardsoft import)".to_string()),
             };
             let file = format!("{engine}.csv");
             let mean = Series::read(&base.join(&file))?;

@@ -8,6 +8,7 @@ pub mod checkpoint;
 pub mod clusters;
 pub mod driver;
 pub mod ed;
+pub mod import;
 pub mod limits;
 pub mod md;
 pub mod reference;

@@ -13,7 +13,16 @@ use serde_json::json;
 use std::path::Path;
 
 /// `hardsoft export`: the deck and data file of the scene's initial state.
-pub fn export(code: &str, scene: &Scene, out: &Path, state: Option<&Path>, progress: bool) -> anyhow::Result<String> {
+/// The deck carries `name` and the initial state's SHA-256 for `hardsoft
+/// import` ([`hardsoft_reference::stamp`]).
+pub fn export(
+    code: &str,
+    name: &str,
+    scene: &Scene,
+    out: &Path,
+    state: Option<&Path>,
+    progress: bool,
+) -> anyhow::Result<String> {
     let code: ReferenceCode = code.parse().context("hardsoft export CODE")?;
     if scene.is_sweep() || scene.replicas > 1 {
         bail!("export writes one deck: give a scene without sweeps and with replicas = 1");
@@ -24,8 +33,14 @@ pub fn export(code: &str, scene: &Scene, out: &Path, state: Option<&Path>, progr
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let options = reference_options(scene, code)?;
     let deck = match scene.dim {
-        2 => reference::export::<2>(code, scene, &obtain_state::<2>(scene, state, progress)?.0, out, &options)?,
-        _ => reference::export::<3>(code, scene, &obtain_state::<3>(scene, state, progress)?.0, out, &options)?,
+        2 => {
+            let state = obtain_state::<2>(scene, state, progress)?.0;
+            reference::export_named::<2>(code, Some(name), scene, &state, out, &options)?
+        }
+        _ => {
+            let state = obtain_state::<3>(scene, state, progress)?.0;
+            reference::export_named::<3>(code, Some(name), scene, &state, out, &options)?
+        }
     };
     Ok(format!(
         "wrote {} and {}; run it with: cd {} && {}",

@@ -131,6 +131,7 @@ pub struct ReferenceEntry {
 pub enum ReferenceProvenance {
     Recorded(RecordedProvenance),
     Fresh(FreshProvenance),
+    Imported(ImportedProvenance),
 }
 
 impl ReferenceProvenance {
@@ -139,6 +140,7 @@ impl ReferenceProvenance {
         match self {
             ReferenceProvenance::Recorded(r) => &r.version,
             ReferenceProvenance::Fresh(f) => &f.version,
+            ReferenceProvenance::Imported(i) => &i.version,
         }
     }
 }
@@ -180,4 +182,30 @@ pub struct RecordedProvenance {
     pub source: String,
     pub version: String,
     pub wall_s_when_recorded: f64,
+}
+
+/// A run of the code made elsewhere (by hand, on a cluster) from a deck of
+/// `hardsoft export`, and brought in from its log by `hardsoft import`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ImportedProvenance {
+    pub code: String,
+    /// The hardsoft commit that wrote the deck (from the log).
+    pub deck_written_by_hardsoft: String,
+    /// The command line of the import.
+    pub imported_with: Vec<String>,
+    pub initial_state_sha256: String,
+    /// The log as given to the import (a copy is in the run folder).
+    pub log: String,
+    pub log_sha256: String,
+    /// The code's own `Loop time of …`, seconds.
+    pub loop_s: Option<f64>,
+    /// MPI processes the code ran on (from the log).
+    pub mpi_ranks: usize,
+    /// The scene's name in the deck (absent in decks of `hardsoft run`).
+    pub scene_name: Option<String>,
+    /// `imported`.
+    pub source: String,
+    /// The code's version line.
+    pub version: String,
+    pub warnings: Vec<String>,
 }
