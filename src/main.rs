@@ -204,6 +204,14 @@ enum Command {
     /// code's series (lammps.csv / liggghts.csv), checked against the scene
     /// and the initial state's SHA-256 that the deck wrote into the log.
     Import(ImportArgs),
+    /// Write Slurm scripts that run a scene's shards as a job array and
+    /// merge them: OUT/slurm/shards.sbatch (task K runs `hardsoft run SCENE
+    /// --shard K/M --out OUT/shards/K`), merge.sbatch (`hardsoft merge
+    /// OUT/merged OUT/shards/*`) and submit.sh (the array, then the merge
+    /// with afterok on it). A shard warned before its time limit or
+    /// preempted writes its checkpoint and requeues itself; on restart it
+    /// resumes. Assumes a filesystem shared by the nodes.
+    Slurm(SlurmArgs),
     /// Write only the shared initial state of a scene (lattice, velocities,
     /// elastic thermalization).
     Init {
@@ -239,6 +247,44 @@ struct ImportArgs {
     /// report RUN_DIR` compares them.
     #[arg(long, value_name = "RUN_DIR")]
     into: Option<PathBuf>,
+}
+
+// The options of `hardsoft slurm` (its help text is the variant's).
+#[derive(clap::Args)]
+struct SlurmArgs {
+    /// Scene file (TOML) or built-in scene name.
+    scene: String,
+    /// M: the number of shards, one array task each (at most the scene's
+    /// tasks, replicas × cases × engines).
+    #[arg(long, value_name = "M")]
+    shards: usize,
+    /// Slurm partition of both jobs [default: the cluster's default].
+    #[arg(long, value_name = "P")]
+    partition: Option<String>,
+    /// Time limit of each task and of the merge, HH:MM:SS or D-HH:MM:SS
+    /// (over 4 minutes: the tasks are warned 120 s before it) [default: the
+    /// partition's].
+    #[arg(long, value_name = "HH:MM:SS")]
+    time: Option<String>,
+    /// CPUs per array task (the engines' threads).
+    #[arg(long, value_name = "C", default_value_t = 1)]
+    cpus: usize,
+    /// Folder of the scripts (OUT/slurm), the shards (OUT/shards/K) and the
+    /// merged run (OUT/merged) [default: runs/<scene name>-slurm]; on a
+    /// filesystem every node sees.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// The hardsoft binary the jobs run [default: this one]; the variable
+    /// HARDSOFT overrides it when the jobs run.
+    #[arg(long, value_name = "PATH")]
+    hardsoft: Option<PathBuf>,
+    /// Requeues of a task after a checkpointed stop, at most (the variable
+    /// HARDSOFT_MAX_REQUEUES overrides it when the jobs run).
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    max_requeues: u32,
+    /// Also run submit.sh (sbatch must be on PATH) and print the job ids.
+    #[arg(long)]
+    submit: bool,
 }
 
 // The options of `hardsoft bench` (its help text is the variant's).
@@ -351,6 +397,7 @@ fn real_main() -> anyhow::Result<bool> {
             Ok(true)
         }
         Command::Import(args) => import_command(args),
+        Command::Slurm(args) => slurm_command(args),
         Command::Export { code, scene, out, state, quiet } => {
             let (name, scene) = scenes::load(&scene)?;
             let deck = hardsoft_runner::reference::export(&code, &name, &scene, &out, state.as_deref(), !quiet)?;
@@ -477,6 +524,38 @@ fn import_command(args: ImportArgs) -> anyhow::Result<bool> {
         r.rows,
         r.dir.display()
     );
+    Ok(true)
+}
+
+/// `hardsoft slurm`: the job-array scripts, and their submission.
+fn slurm_command(args: SlurmArgs) -> anyhow::Result<bool> {
+    use hardsoft::commands::slurm;
+    let hardsoft = match args.hardsoft {
+        Some(p) => std::fs::canonicalize(&p).with_context(|| format!("--hardsoft {}", p.display()))?,
+        None => std::env::current_exe().context("the path of this hardsoft binary")?,
+    };
+    let opts = slurm::SlurmOptions {
+        shards: args.shards,
+        partition: args.partition,
+        time: args.time,
+        cpus: args.cpus,
+        hardsoft,
+        max_requeues: args.max_requeues,
+    };
+    let (job, scripts) = slurm::prepare(&args.scene, args.out.as_deref(), &opts)?;
+    println!(
+        "wrote {}, {} and {} ({} shards of {} tasks); submit with: bash {}",
+        scripts.shards.display(),
+        scripts.merge.display(),
+        scripts.submit.display(),
+        opts.shards,
+        scripts.tasks,
+        scripts.submit.display()
+    );
+    if args.submit {
+        let (array, merge, _) = slurm::submit(&scripts)?;
+        println!("submitted: shards job array {array}, merge job {merge} (into {})", job.out.join("merged").display());
+    }
     Ok(true)
 }
 

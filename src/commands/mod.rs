@@ -3,4 +3,5 @@
 pub mod calibrate;
 pub mod reference;
 pub mod report;
+pub mod slurm;
 pub mod validate;
