@@ -17,7 +17,6 @@
 //! and the binary.
 
 use anyhow::{bail, Context};
-use hardsoft_core::Scene;
 use hardsoft_reference::scenes;
 use hardsoft_series::write_atomic;
 use std::fmt::Write as _;
@@ -73,12 +72,6 @@ pub struct Scripts {
     pub tasks: usize,
 }
 
-/// The scene's tasks: one engine run per case × replica × engine (what a
-/// shard holds at least one of).
-pub fn task_count(scene: &Scene) -> usize {
-    scene.replicas * scene.cases().len() * scene.engines.len()
-}
-
 /// `[D-]HH:MM:SS` (Slurm's `--time`), longer than the warning.
 pub fn check_time(t: &str) -> anyhow::Result<u64> {
     let bad = || anyhow::anyhow!("--time = `{t}`: give HH:MM:SS or D-HH:MM:SS (minutes and seconds below 60)");
@@ -109,13 +102,11 @@ pub fn prepare(spec: &str, out: Option<&Path>, opts: &SlurmOptions) -> anyhow::R
     if opts.shards == 0 {
         bail!("--shards = 0: give at least one shard");
     }
-    let tasks = task_count(&scene);
-    if opts.shards > tasks {
-        bail!(
-            "--shards = {}: the scene `{name}` has {tasks} tasks (replicas × cases × engines), so at most {tasks} shards",
-            opts.shards
-        );
-    }
+    // The split every shard will compute: refused here, before any job is
+    // queued, when M exceeds the scene's tasks.
+    hardsoft_runner::shard::partition(&scene, opts.shards)
+        .map_err(|e| anyhow::anyhow!("--shards {}: {e}", opts.shards))?;
+    let tasks = hardsoft_runner::shard::tasks(&scene).len();
     if opts.cpus == 0 {
         bail!("--cpus = 0: give at least one CPU per task");
     }
@@ -263,7 +254,7 @@ echo "hardsoft shard $K/$M of job ${{SLURM_ARRAY_JOB_ID:-?}} on $(hostname), sta
 if [ -f "$SHARD/{SHARD_MARK}" ]; then
   echo "shard $K/$M is finished in $SHARD: nothing to do"
   exit 0
-elif [ -d "$SHARD/checkpoint" ]; then
+elif [ -d "$SHARD/{CHECKPOINT_DIR}" ]; then
   echo "resuming shard $K/$M from its checkpoint in $SHARD"
   srun --ntasks=1 "$HARDSOFT" run --resume "$SHARD" --quiet
 else
@@ -301,7 +292,9 @@ esac"#,
 }
 
 /// The file a finished shard folder holds.
-const SHARD_MARK: &str = "shard.json";
+const SHARD_MARK: &str = hardsoft_series::shard::SHARD_FILE;
+/// The folder of an interrupted run's checkpoint.
+const CHECKPOINT_DIR: &str = hardsoft_runner::checkpoint::DIR;
 
 fn merge_script(job: &Job, opts: &SlurmOptions) -> String {
     let out = job.out.display().to_string();
