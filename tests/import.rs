@@ -5,13 +5,9 @@
 
 mod common;
 
-use common::{hardsoft, scene, text};
+use common::{available, hardsoft, scene, text};
 use std::path::Path;
 use std::process::Command;
-
-fn available(bin: &str) -> bool {
-    Command::new("sh").args(["-c", &format!("command -v {bin}")]).output().is_ok_and(|o| o.status.success())
-}
 
 /// 2D, N = 400, r = 0.9, τ_c(0) = 0.1 (10^4 steps of 400 atoms, a second
 /// or two per run) with `engines`; `extra` appended.

@@ -13,14 +13,10 @@
 
 mod common;
 
-use common::{assert_same_folders, hardsoft_with, text};
+use common::{assert_same_folders, available, hardsoft_with, text};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
-
-fn available(bin: &str) -> bool {
-    Command::new("sh").args(["-c", &format!("command -v {bin}")]).output().is_ok_and(|o| o.status.success())
-}
 
 /// Why Slurm cannot run here, if it cannot.
 fn missing() -> Option<String> {

@@ -20,6 +20,11 @@ pub fn hardsoft_with(dir: &Path, args: &[&str], env: &[(&str, String)]) -> Outpu
     c.output().expect("program starts")
 }
 
+/// Whether `bin` is on `PATH`.
+pub fn available(bin: &str) -> bool {
+    Command::new("sh").args(["-c", &format!("command -v {bin}")]).output().is_ok_and(|o| o.status.success())
+}
+
 /// What the program wrote to stdout and stderr.
 pub fn text(o: &Output) -> String {
     format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
