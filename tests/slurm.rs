@@ -327,6 +327,8 @@ fn the_scripts_carry_the_options_and_name_no_host() {
         assert!(help.contains(opt), "`slurm --help` does not document {opt}:\n{help}");
     }
     std::fs::write(d.join("gas.toml"), gas(1.0, 0.05)).unwrap();
+    let o = hardsoft_with(d, &["slurm", "fig2", "--shards", "2"], &[]);
+    assert!(!o.status.success() && text(&o).contains("fig2-left, fig2-right"), "{}", text(&o));
     let o = hardsoft_with(d, &["slurm", "gas.toml", "--shards", "17", "--out", "too-many"], &[]);
     assert!(!o.status.success() && text(&o).contains("the scene has 16 tasks"), "{}", text(&o));
     assert!(!d.join("too-many").exists(), "a refused slurm command left a folder");

@@ -98,6 +98,18 @@ pub fn check_time(t: &str) -> anyhow::Result<u64> {
 /// Resolves SCENE, checks the options and writes the three scripts into
 /// `out/slurm/`.
 pub fn prepare(spec: &str, out: Option<&Path>, opts: &SlurmOptions) -> anyhow::Result<(Job, Scripts)> {
+    let composite = super::report::ALIASES.iter().find(|(a, _)| *a == spec).map_or(spec, |(_, n)| *n);
+    if let Some((name, parts)) = super::report::COMPOSITES.iter().find(|(n, _)| *n == composite) {
+        // The report's underlying runs are shardable one by one; the
+        // report then reuses finished runs found under its `runs/`.
+        bail!(
+            "`{spec}` is a report of several runs ({}); hardsoft slurm takes one scene: write the scripts of \
+             each with `hardsoft slurm <scene> --shards M --out DIR/<scene>`, move each DIR/<scene>/merged to \
+             reports/{name}/runs/<scene>; `hardsoft report {name}` takes a finished run of the same resolved \
+             scene found there instead of running it",
+            parts.join(", ")
+        );
+    }
     let (name, scene) = scenes::load(spec)?;
     if opts.shards == 0 {
         bail!("--shards = 0: give at least one shard");
