@@ -3,5 +3,6 @@
 pub mod calibrate;
 pub mod reference;
 pub mod report;
+pub mod shards;
 pub mod slurm;
 pub mod validate;
