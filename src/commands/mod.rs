@@ -4,4 +4,5 @@ pub mod calibrate;
 pub mod reference;
 pub mod report;
 pub mod shards;
+pub mod slurm;
 pub mod validate;

@@ -13,7 +13,16 @@ use serde_json::json;
 use std::path::Path;
 
 /// `hardsoft export`: the deck and data file of the scene's initial state.
-pub fn export(code: &str, scene: &Scene, out: &Path, state: Option<&Path>, progress: bool) -> anyhow::Result<String> {
+/// The deck carries `name` and the initial state's SHA-256 for `hardsoft
+/// import` ([`hardsoft_reference::stamp`]).
+pub fn export(
+    code: &str,
+    name: &str,
+    scene: &Scene,
+    out: &Path,
+    state: Option<&Path>,
+    progress: bool,
+) -> anyhow::Result<String> {
     let code: ReferenceCode = code.parse().context("hardsoft export CODE")?;
     if scene.is_sweep() || scene.replicas > 1 {
         bail!("export writes one deck: give a scene without sweeps and with replicas = 1");
@@ -27,12 +36,12 @@ pub fn export(code: &str, scene: &Scene, out: &Path, state: Option<&Path>, progr
         2 => {
             let s = obtain_state::<2>(scene, state, progress)?.0;
             create_dir(out)?;
-            reference::export::<2>(code, scene, &s, out, &options)?
+            reference::export_named::<2>(code, Some(name), scene, &s, out, &options)?
         }
         _ => {
             let s = obtain_state::<3>(scene, state, progress)?.0;
             create_dir(out)?;
-            reference::export::<3>(code, scene, &s, out, &options)?
+            reference::export_named::<3>(code, Some(name), scene, &s, out, &options)?
         }
     };
     Ok(format!(
