@@ -3,3 +3,4 @@
 //! the reports. `src/main.rs` only parses arguments and dispatches here.
 
 pub mod commands;
+pub mod exit;

@@ -2,28 +2,92 @@
 //! dispatches to the commands (`hardsoft::commands`) and the runner.
 
 use anyhow::Context;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 use hardsoft::commands::{calibrate, reference as recorded, report, validate as gates};
+use hardsoft::exit;
 use hardsoft_reference::scenes;
 use hardsoft_runner::{bench, run};
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
+
+/// The exit statuses (docs/manual.md#exit-status), as `--help` lists them.
+macro_rules! exit_status_help {
+    () => {
+        "Exit status:\n  0    all good\n  1    a check or gate failed (validate; report and calibrate only with \
+         --strict)\n  2    bad input or usage (scene, state file, option, a folder in use)\n  3    a run stopped by \
+         a guard (overlap, inelastic collapse, instability)\n  4    an internal or I/O error\n  130  stopped by \
+         SIGINT, after writing the checkpoint\n  143  stopped by SIGTERM, after writing the checkpoint"
+    };
+}
 
 #[derive(Parser)]
 #[command(
     name = "hardsoft",
-    version,
     about = "Freely cooling granular gases: event-driven hard spheres (TC model) and soft-sphere MD from one initial state",
     long_about = "Freely cooling granular gases simulated two ways — event-driven hard spheres with the TC model and \
                   time-stepped soft spheres with a linear spring-dashpot — from one shared initial state, checked \
                   against each other and against kinetic theory.\n\nSCENE is a path to a TOML scene file or the name \
                   of a built-in scene (`hardsoft scenes` lists them).",
-    after_long_help = "Environment:\n  HARDSOFT_SIMD=portable|avx2|avx512  force the engines' SIMD path (default: the widest \
-                       this CPU has; every path gives the same numbers to the last bit)"
+    after_help = exit_status_help!(),
+    after_long_help = concat!(
+        "Environment:\n  HARDSOFT_SIMD=portable|avx2|avx512  force the engines' SIMD path (default: the widest \
+         this CPU has; every path gives the same numbers to the last bit)\n\n",
+        exit_status_help!()
+    )
 )]
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Off a terminal (a batch job, a pipe), print a progress line per task
+    /// on stderr every SECONDS: the task, tau, collisions or steps, rate
+    /// and time left (--quiet silences them).
+    #[arg(long, global = true, value_name = "SECONDS", default_value_t = 30.0)]
+    progress_every: f64,
+}
+
+/// A reference code, or both.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum CodeChoice {
+    Lammps,
+    Liggghts,
+    All,
+}
+
+/// A reference code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Code {
+    Lammps,
+    Liggghts,
+}
+
+impl Code {
+    fn name(self) -> &'static str {
+        match self {
+            Code::Lammps => "lammps",
+            Code::Liggghts => "liggghts",
+        }
+    }
+}
+
+/// A suite of validation gates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum SuiteChoice {
+    /// Under 10 minutes on 2 cores.
+    Ci,
+    /// Adds larger systems.
+    Full,
+    /// The stability matrix of edge cases: each row must pass with its
+    /// measured error inside its bound, or refuse clearly.
+    Stress,
+}
+
+/// An engine to time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum BenchEngineChoice {
+    Ed,
+    Md,
 }
 
 #[derive(Subcommand)]
@@ -34,9 +98,9 @@ enum ReferenceAction {
     Record {
         /// Scene file (TOML) or built-in scene name.
         scene: String,
-        /// `lammps`, `liggghts` or `all`.
-        #[arg(long, default_value = "all")]
-        code: String,
+        /// The code to record.
+        #[arg(long, value_enum, default_value_t = CodeChoice::All)]
+        code: CodeChoice,
         /// Folder of the recordings.
         #[arg(long, default_value = hardsoft_reference::recorded::DATA_DIR)]
         data: PathBuf,
@@ -49,9 +113,9 @@ enum ReferenceAction {
     Compare {
         /// Built-in scene name (or the scene folder name in DATA).
         scene: String,
-        /// `lammps`, `liggghts` or `all`.
-        #[arg(long, default_value = "all")]
-        code: String,
+        /// The code to compare.
+        #[arg(long, value_enum, default_value_t = CodeChoice::All)]
+        code: CodeChoice,
         /// Folder of the recordings [default: the ones embedded in this binary].
         #[arg(long)]
         data: Option<PathBuf>,
@@ -64,13 +128,12 @@ enum ReferenceAction {
     },
 }
 
-fn codes(code: &str) -> anyhow::Result<Vec<hardsoft_reference::ReferenceCode>> {
+fn codes(code: CodeChoice) -> Vec<hardsoft_reference::ReferenceCode> {
     use hardsoft_reference::ReferenceCode;
     match code {
-        "all" => Ok(ReferenceCode::ALL.to_vec()),
-        one => Ok(vec![one
-            .parse::<ReferenceCode>()
-            .map_err(|_| anyhow::anyhow!("--code = `{one}`: use `lammps`, `liggghts` or `all`"))?]),
+        CodeChoice::All => ReferenceCode::ALL.to_vec(),
+        CodeChoice::Lammps => vec![ReferenceCode::Lammps],
+        CodeChoice::Liggghts => vec![ReferenceCode::Liggghts],
     }
 }
 
@@ -101,27 +164,35 @@ enum Command {
         /// Overwrite a folder that already holds a run.
         #[arg(long)]
         force: bool,
-        /// No progress bars.
+        /// No progress bars or lines.
         #[arg(long)]
         quiet: bool,
         /// Run LAMMPS/LIGGGHTS even where a recording of the same work is in
         /// reference/data/.
         #[arg(long)]
         rerun_references: bool,
+        #[command(flatten)]
+        sets: Sets,
     },
     /// Recorded LAMMPS/LIGGGHTS runs of built-in scenes (reference/data/).
     Reference {
         #[command(subcommand)]
         action: ReferenceAction,
     },
-    /// List the built-in scenes, one line each.
-    Scenes,
+    /// List the built-in scenes, one line each; `--print NAME` prints one
+    /// scene's TOML file with its comments, to start a scene of your own.
+    Scenes {
+        /// Print this built-in scene's TOML file.
+        #[arg(long, value_name = "NAME")]
+        print: Option<String>,
+    },
     /// Write a LAMMPS or LIGGGHTS input deck and data file of the scene's
     /// shared initial state (same contact law and step as `[md]`), to run
     /// by hand.
     Export {
-        /// `lammps` or `liggghts`.
-        code: String,
+        /// The code the deck is for.
+        #[arg(value_enum)]
+        code: Code,
         /// Scene file (TOML) or built-in scene name.
         scene: String,
         /// Folder for the deck (in.hardsoft) and data file (data.hardsoft).
@@ -130,25 +201,30 @@ enum Command {
         /// Use this initial-state file instead of generating one.
         #[arg(long)]
         state: Option<PathBuf>,
-        /// No progress bar.
+        /// No progress bar or lines.
         #[arg(long)]
         quiet: bool,
+        #[command(flatten)]
+        sets: Sets,
     },
     /// Run the validation gates: each engine against kinetic theory and
     /// against the other, with tolerances from statistics and measured
-    /// theory error. Exit status 0 when every gate passes, 1 otherwise.
+    /// theory error. Each gate is printed as it finishes; a gate whose run
+    /// fails is an error and the others still run. Exit status 0 when
+    /// every gate passes, 1 otherwise.
     Validate {
-        /// `ci` (under 10 minutes on 2 cores), `full` (adds larger systems) or
-        /// `stress` (the stability matrix of edge cases: each row must pass
-        /// with its measured error inside its bound, or refuse clearly).
-        #[arg(long, default_value = "ci")]
-        suite: String,
+        /// The suite of gates.
+        #[arg(long, value_enum, default_value_t = SuiteChoice::Ci)]
+        suite: SuiteChoice,
         /// Output folder: the gate runs, summary.json [default: runs/validate-<suite>].
         #[arg(long)]
         out: Option<PathBuf>,
         /// Also write a JUnit XML file, one testcase per gate.
         #[arg(long)]
         junit: Option<PathBuf>,
+        /// No progress lines (the gates are still printed).
+        #[arg(long)]
+        quiet: bool,
     },
     /// Time one engine on a freshly prepared gas (state preparation and
     /// engine set-up outside the timed part): ED in binary collisions per
@@ -169,9 +245,15 @@ enum Command {
         /// Overwrite an earlier calibration in the folder.
         #[arg(long)]
         force: bool,
-        /// No progress bars.
+        /// No progress bars or lines.
         #[arg(long)]
         quiet: bool,
+        /// Exit status 1 when a point's optimum lies at the edge of the alpha
+        /// grid (its interval is then censored).
+        #[arg(long)]
+        strict: bool,
+        #[command(flatten)]
+        sets: Sets,
     },
     /// Render a report (report.html, report.md, plots as PNG and SVG): runs
     /// what the report needs and is missing, then compares the engines with
@@ -195,9 +277,22 @@ enum Command {
         /// for fig2-right); `--work-precision false` leaves them out.
         #[arg(long)]
         work_precision: Option<bool>,
-        /// No progress bars.
+        /// Leave the work-precision diagrams out (`--work-precision false`).
+        #[arg(long, conflicts_with = "work_precision")]
+        no_work_precision: bool,
+        /// Embed every plot in report.html, so that the file alone shows
+        /// them (to mail it, or attach it to a CI run).
+        #[arg(long)]
+        single_file: bool,
+        /// Exit status 1 when a check of the report fails (without it a
+        /// failed check is a finding of the report, status 0).
+        #[arg(long)]
+        strict: bool,
+        /// No progress bars or lines.
         #[arg(long)]
         quiet: bool,
+        #[command(flatten)]
+        sets: Sets,
     },
     /// Write only the shared initial state of a scene (lattice, velocities,
     /// elastic thermalization).
@@ -213,11 +308,22 @@ enum Command {
     },
 }
 
+/// `--set KEY=VALUE`, repeatable.
+#[derive(clap::Args, Clone, Debug, Default)]
+struct Sets {
+    /// Change one scene key before the scene is checked (repeatable; dotted
+    /// keys for sections, e.g. `--set md.steps_per_contact=100`); the value
+    /// is TOML, or a string. Checked as the same key in the file is.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
 // The options of `hardsoft bench` (its help text is the variant's).
 #[derive(clap::Args)]
 struct BenchArgs {
-    /// `ed` or `md`.
-    engine: String,
+    /// The engine to time.
+    #[arg(value_enum)]
+    engine: BenchEngineChoice,
     /// Dimension, 2 or 3.
     #[arg(long, default_value_t = 3)]
     dim: usize,
@@ -262,8 +368,8 @@ struct BenchArgs {
     repeats: usize,
     /// MD: also run `lammps` (gran/hooke, one process) or `liggghts` on
     /// the same state and step, alternating with ours.
-    #[arg(long)]
-    vs: Option<String>,
+    #[arg(long, value_enum)]
+    vs: Option<Code>,
     /// Keep the reference deck and log in this folder.
     #[arg(long)]
     work: Option<PathBuf>,
@@ -276,34 +382,92 @@ fn main() -> ExitCode {
     hardsoft_runner::bench::release_large_arrays();
     match real_main() {
         Ok(true) => ExitCode::SUCCESS,
-        Ok(false) => ExitCode::from(1),
-        // Stopped by a signal after writing the checkpoint: 128 + SIGINT.
-        Err(e) if hardsoft_runner::checkpoint::is_interrupted(&e) => {
+        Ok(false) => ExitCode::from(exit::CHECK_FAILED),
+        Err(e) => {
+            let status = exit::status(&e);
             match e.chain().find_map(|c| c.downcast_ref::<hardsoft_runner::checkpoint::Interrupted>()) {
                 Some(i) => eprintln!("hardsoft: {i}"),
-                None => eprintln!("hardsoft: {e:#}"),
+                None if exit::is_stop(status) => eprintln!("hardsoft: {e:#}"),
+                None => eprintln!("hardsoft: error: {e:#}"),
             }
-            ExitCode::from(130)
-        }
-        Err(e) => {
-            eprintln!("hardsoft: error: {e:#}");
-            ExitCode::FAILURE
+            ExitCode::from(status)
         }
     }
 }
 
-/// `Ok(false)`: ran, but a gate failed.
+/// `--version`: the version, the commit it was built from and the SIMD
+/// path the engines take on this CPU.
+fn long_version() -> &'static str {
+    let simd = hardsoft_core::SimdPath::chosen().map_or_else(|e| format!("none ({e})"), |p| p.name().to_string());
+    let v =
+        format!("{} (commit {}, SIMD path {simd})", env!("CARGO_PKG_VERSION"), hardsoft_series::provenance::GIT_COMMIT);
+    Box::leak(v.into_boxed_str())
+}
+
+/// SIGINT and SIGTERM ask the running tasks to write their checkpoint and
+/// stop (exit status 128 + the signal); a second signal ends the process
+/// at once, its folder locks released.
+fn catch_signals() -> anyhow::Result<()> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).context("cannot catch signals")?;
+    std::thread::spawn(move || {
+        for signal in signals.forever() {
+            if hardsoft_runner::checkpoint::stop_signal().is_some() {
+                hardsoft_series::lock::release_all();
+                std::process::exit(128 + signal);
+            }
+            hardsoft_runner::checkpoint::request_stop_by_signal(signal);
+        }
+    });
+    Ok(())
+}
+
+/// Whether the command runs simulations (and so stops on a signal after a
+/// checkpoint); `bench` and `scenes` keep the default handling.
+fn stops_on_signal(c: &Command) -> bool {
+    !matches!(c, Command::Bench(_) | Command::Scenes { .. })
+}
+
+/// The `--quiet` of the command, if it has one.
+fn quiet(c: &Command) -> bool {
+    match c {
+        Command::Run { quiet, .. }
+        | Command::Export { quiet, .. }
+        | Command::Validate { quiet, .. }
+        | Command::Calibrate { quiet, .. }
+        | Command::Report { quiet, .. }
+        | Command::Init { quiet, .. }
+        | Command::Reference { action: ReferenceAction::Record { quiet, .. } }
+        | Command::Reference { action: ReferenceAction::Compare { quiet, .. } } => *quiet,
+        Command::Scenes { .. } | Command::Bench(_) => false,
+    }
+}
+
+/// `Ok(false)`: ran, but a gate or check failed.
 fn real_main() -> anyhow::Result<bool> {
-    let cli = Cli::parse();
+    let matches = Cli::command().version(long_version()).get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     // A path the CPU lacks is refused before anything is written.
     hardsoft_core::SimdPath::chosen()?;
+    if !(cli.progress_every > 0.0 && cli.progress_every.is_finite()) {
+        return Err(hardsoft_series::refuse(format_args!(
+            "--progress-every {}: must be a positive number of seconds",
+            cli.progress_every
+        )));
+    }
+    // Progress lines only where no bars are drawn: off a terminal.
+    let lines = !quiet(&cli.command) && !std::io::stderr().is_terminal();
+    hardsoft_runner::progress::print_lines_every(lines.then(|| Duration::from_secs_f64(cli.progress_every)));
+    if stops_on_signal(&cli.command) {
+        catch_signals()?;
+    }
     match cli.command {
-        Command::Run { scene, resume, out, state, force, quiet, rerun_references } => {
-            run_command(scene, resume, out, state, force, quiet, rerun_references)
+        Command::Run { scene, resume, out, state, force, quiet, rerun_references, sets } => {
+            run_command(scene, resume, out, state, force, quiet, rerun_references, &sets.set)
         }
         Command::Reference { action: ReferenceAction::Record { scene, code, data, quiet } } => {
             let (name, s) = scenes::load(&scene)?;
-            for c in codes(&code)? {
+            for c in codes(code) {
                 let dir = recorded::record(&name, &s, c, &data, !quiet)?;
                 println!("recorded {} for {name} in {}", c.display_name(), dir.display());
             }
@@ -312,7 +476,11 @@ fn real_main() -> anyhow::Result<bool> {
         Command::Reference { action: ReferenceAction::Compare { scene, code, data, out, quiet } } => {
             reference_compare(scene, code, data, out, quiet)
         }
-        Command::Scenes => {
+        Command::Scenes { print: Some(name) } => {
+            print!("{}", scenes::builtin_text(&name)?);
+            Ok(true)
+        }
+        Command::Scenes { print: None } => {
             for (name, _) in scenes::BUILTIN {
                 let (_, s) = scenes::load(name)?;
                 println!("{name:<14} {}", s.description.as_deref().unwrap_or(""));
@@ -322,31 +490,60 @@ fn real_main() -> anyhow::Result<bool> {
             }
             Ok(true)
         }
-        Command::Export { code, scene, out, state, quiet } => {
-            let (_, scene) = scenes::load(&scene)?;
-            let deck = hardsoft_runner::reference::export(&code, &scene, &out, state.as_deref(), !quiet)?;
+        Command::Export { code, scene, out, state, quiet, sets } => {
+            let (_, scene) = scenes::load_with(&scene, &sets.set)?;
+            let _lock = hardsoft_series::FolderLock::take(&out)?;
+            let deck = hardsoft_runner::reference::export(code.name(), &scene, &out, state.as_deref(), !quiet)?;
             println!("{deck}");
             Ok(true)
         }
-        Command::Validate { suite, out, junit } => {
-            let s = gates::parse_suite(&suite)?;
-            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("validate-{suite}")));
-            let results = gates::validate(s, &out, gates::Faults::default(), None)?;
-            let passed = gates::write_reports(&results, &out, junit.as_deref())?;
-            print!("{}", gates::table(&results));
+        Command::Validate { suite, out, junit, quiet: _ } => {
+            let (s, name) = match suite {
+                SuiteChoice::Ci => (gates::Suite::Ci, "ci"),
+                SuiteChoice::Full => (gates::Suite::Full, "full"),
+                SuiteChoice::Stress => (gates::Suite::Stress, "stress"),
+            };
+            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("validate-{name}")));
+            // Each gate as it finishes (a suite takes minutes).
+            let v = gates::validate_with(s, &out, gates::Faults::default(), None, &mut |g| {
+                print!("{}", gates::line(g));
+                let _ = std::io::stdout().flush();
+            })?;
+            let passed = gates::write_reports(&v, &out, junit.as_deref())?;
+            print!("{}", gates::totals(&v.results));
             Ok(passed)
         }
         Command::Bench(args) => bench_command(args),
-        Command::Calibrate { scene, out, force, quiet } => {
-            let (name, scene) = scenes::load(&scene)?;
+        Command::Calibrate { scene, out, force, quiet, strict, sets } => {
+            let (name, scene) = scenes::load_with(&scene, &sets.set)?;
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("calibrate-{name}")));
             let points = calibrate::calibrate(&name, &scene, &out, force, !quiet)?;
             print!("{}", calibrate::describe(&points));
             println!("wrote {}", out.join("calibration.csv").display());
-            Ok(true)
+            Ok(!strict || points.iter().all(|p| !p.fit.at_grid_edge && p.fit.alpha.is_finite()))
         }
-        Command::Report { scene, out, quick, rerun_references, work_precision, quiet } => {
-            let opts = report::ReportOptions { out, quick, rerun_references, work_precision, progress: !quiet };
+        Command::Report {
+            scene,
+            out,
+            quick,
+            rerun_references,
+            work_precision,
+            no_work_precision,
+            single_file,
+            strict,
+            quiet,
+            sets,
+        } => {
+            let work_precision = if no_work_precision { Some(false) } else { work_precision };
+            let opts = report::ReportOptions {
+                out,
+                quick,
+                rerun_references,
+                work_precision,
+                progress: !quiet,
+                sets: sets.set,
+                single_file,
+            };
             let r = report::report(&scene, &opts)?;
             println!(
                 "report written to {} and {} in {:.0} s; checks: {} passed, {} failed",
@@ -356,7 +553,7 @@ fn real_main() -> anyhow::Result<bool> {
                 r.checks_passed,
                 r.checks_failed
             );
-            Ok(true)
+            Ok(!strict || r.checks_failed == 0)
         }
         Command::Init { scene, out, quiet } => {
             let (_, scene) = scenes::load(&scene)?;
@@ -370,6 +567,7 @@ fn real_main() -> anyhow::Result<bool> {
 }
 
 /// `hardsoft run`: a scene into a folder, or the resumption of one.
+#[allow(clippy::too_many_arguments)]
 fn run_command(
     scene: Option<String>,
     resume: Option<PathBuf>,
@@ -378,18 +576,23 @@ fn run_command(
     force: bool,
     quiet: bool,
     rerun_references: bool,
+    sets: &[String],
 ) -> anyhow::Result<bool> {
-    hardsoft_runner::checkpoint::install_signal_handlers();
     let result = match (resume, scene) {
-        (Some(dir), _) => run::resume(&dir, !quiet)?,
+        (Some(dir), _) => {
+            if !sets.is_empty() {
+                return Err(hardsoft_series::refuse("--set cannot change the scene of a run to resume"));
+            }
+            run::resume(&dir, !quiet)?
+        }
         (None, Some(scene)) => {
-            let (name, scene) = scenes::load(&scene)?;
+            let (name, scene) = scenes::load_with(&scene, sets)?;
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&name));
             let opts =
                 run::RunOptions { state, force, progress: !quiet, rerun_references, ..run::RunOptions::new(out) };
             run::run(&name, &scene, &opts)?
         }
-        (None, None) => anyhow::bail!("give a SCENE, or --resume DIR"),
+        (None, None) => return Err(hardsoft_series::refuse("give a SCENE, or --resume DIR")),
     };
     println!("{}", run::describe(&result));
     Ok(true)
@@ -399,7 +602,7 @@ fn run_command(
 /// they are from their recordings.
 fn reference_compare(
     scene: String,
-    code: String,
+    code: CodeChoice,
     data: Option<PathBuf>,
     out: Option<PathBuf>,
     quiet: bool,
@@ -407,7 +610,7 @@ fn reference_compare(
     use hardsoft_reference::recorded::Recording;
     use recorded::compare;
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("reference-compare-{scene}")));
-    for c in codes(&code)? {
+    for c in codes(code) {
         let rec = match &data {
             Some(d) => Recording::from_dir(d, &scene, c)?,
             None => Recording::embedded(&scene, c)
@@ -431,15 +634,15 @@ fn reference_compare(
 
 /// `hardsoft bench`: time one engine (and optionally a reference code).
 fn bench_command(args: BenchArgs) -> anyhow::Result<bool> {
-    let vs = match args.vs.as_deref() {
-        None => None,
-        Some(code) => Some(
-            code.parse::<hardsoft_reference::ReferenceCode>()
-                .map_err(|_| anyhow::anyhow!("--vs = `{code}`: use `lammps` or `liggghts`"))?,
-        ),
-    };
+    let vs = args.vs.map(|c| match c {
+        Code::Lammps => hardsoft_reference::ReferenceCode::Lammps,
+        Code::Liggghts => hardsoft_reference::ReferenceCode::Liggghts,
+    });
     let o = bench::BenchOptions {
-        engine: args.engine.parse()?,
+        engine: match args.engine {
+            BenchEngineChoice::Ed => bench::BenchEngine::Ed,
+            BenchEngineChoice::Md => bench::BenchEngine::Md,
+        },
         setup: bench::BenchSetup {
             dim: args.dim,
             n: args.n,

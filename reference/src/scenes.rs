@@ -1,8 +1,9 @@
 //! Built-in scenes: the TOML files of `reference/scenes/`, embedded in the
 //! binary so that `hardsoft run NAME` works from any folder.
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use hardsoft_core::Scene;
+use hardsoft_series::{bad_input, refuse};
 use std::path::Path;
 
 pub const BUILTIN: &[(&str, &str)] = &[
@@ -24,21 +25,42 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("fig2-right", include_str!("../scenes/fig2-right.toml")),
 ];
 
+/// A built-in scene's file as it is, comments included (`hardsoft scenes
+/// --print NAME`).
+pub fn builtin_text(name: &str) -> anyhow::Result<&'static str> {
+    match BUILTIN.iter().find(|(n, _)| *n == name) {
+        Some((_, text)) => Ok(text),
+        None => {
+            let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+            Err(refuse(format_args!("no built-in scene named `{name}`; built-in scenes: {}", names.join(", "))))
+        }
+    }
+}
+
+/// [`load`] with `--set key=value` overrides applied before the scene's
+/// checks ([`Scene::from_toml_with`]).
+pub fn load_with(spec: &str, sets: &[String]) -> anyhow::Result<(String, Scene)> {
+    let path = Path::new(spec);
+    let (name, text, what) = if path.is_file() {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read scene file {spec}"))?;
+        let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
+        (name, text, format!("scene file {spec}"))
+    } else if let Some((name, text)) = BUILTIN.iter().find(|(n, _)| *n == spec) {
+        (name.to_string(), text.to_string(), format!("built-in scene {name}"))
+    } else {
+        let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+        return Err(refuse(format_args!(
+            "no scene file and no built-in scene named `{spec}`; built-in scenes: {}",
+            names.join(", ")
+        )));
+    };
+    let scene = Scene::from_toml_with(&text, sets).map_err(|e| bad_input(anyhow::Error::new(e).context(what)))?;
+    Ok((name, scene))
+}
+
 /// A scene from a file path or a built-in name, with the name to use for it.
 pub fn load(spec: &str) -> anyhow::Result<(String, Scene)> {
-    let path = Path::new(spec);
-    if path.is_file() {
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read scene file {spec}"))?;
-        let scene = Scene::from_toml(&text).with_context(|| format!("scene file {spec}"))?;
-        let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
-        return Ok((name, scene));
-    }
-    if let Some((name, text)) = BUILTIN.iter().find(|(n, _)| *n == spec) {
-        let scene = Scene::from_toml(text).with_context(|| format!("built-in scene {name}"))?;
-        return Ok((name.to_string(), scene));
-    }
-    let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
-    bail!("no scene file and no built-in scene named `{spec}`; built-in scenes: {}", names.join(", "))
+    load_with(spec, &[])
 }
 
 #[cfg(test)]

@@ -1,6 +1,11 @@
 //! The report as a document (sections of paragraphs, figures, tables and
 //! preformatted blocks), rendered to a self-contained `report.html` (inline
-//! CSS, images beside it, no network) and to `report.md`.
+//! CSS, images beside it, no network), to a single-file `report.html`
+//! (every image embedded as a `data:` URI) and to `report.md`.
+
+use anyhow::Context;
+use base64::Engine as _;
+use std::path::Path;
 
 /// One piece of a section.
 #[derive(Clone, Debug)]
@@ -77,8 +82,29 @@ vertical-align:top}th{background:#f3f3f3}tr.fail td{background:#fde8e8}tr.pass t
 pre{background:#f6f6f6;padding:.8em;overflow-x:auto;font-size:.82em}.note{background:#fff6d5;border-left:4px solid \
 #e0b000;padding:.6em .9em}nav ul{columns:2}";
 
+/// `file` as a `data:` URI (PNG or SVG, by its extension).
+fn data_uri(file: &Path) -> anyhow::Result<String> {
+    let bytes = std::fs::read(file).with_context(|| format!("cannot read {} to embed it", file.display()))?;
+    let mime = match file.extension().and_then(|e| e.to_str()) {
+        Some("svg") => "image/svg+xml",
+        _ => "image/png",
+    };
+    Ok(format!("data:{mime};base64,{}", base64::engine::general_purpose::STANDARD.encode(bytes)))
+}
+
 impl Doc {
+    /// The page with its images beside it, in `plots/`.
     pub fn to_html(&self) -> String {
+        self.html(None).expect("a page that links its images reads no file")
+    }
+
+    /// The page with every image read from `plots` and embedded, so that
+    /// the file alone shows them (the SVG twins stay in the folder).
+    pub fn to_single_file_html(&self, plots: &Path) -> anyhow::Result<String> {
+        self.html(Some(plots))
+    }
+
+    fn html(&self, embed: Option<&Path>) -> anyhow::Result<String> {
         let mut h = String::new();
         h.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n");
         h.push_str(&format!("<title>{}</title>\n<style>{CSS}</style>\n</head>\n<body>\n", escape(&self.title)));
@@ -97,12 +123,19 @@ impl Doc {
                 match b {
                     Block::Para(p) => h.push_str(&format!("<p>{}</p>\n", escape(p))),
                     Block::Note(p) => h.push_str(&format!("<p class=\"note\">{}</p>\n", escape(p))),
-                    Block::Figure { stem, caption } => h.push_str(&format!(
-                        "<figure><a href=\"plots/{s}.svg\"><img src=\"plots/{s}.png\" alt=\"{c}\"></a>\
-                         <figcaption>{c} (<a href=\"plots/{s}.svg\">SVG</a>)</figcaption></figure>\n",
-                        s = escape(stem),
-                        c = escape(caption)
-                    )),
+                    Block::Figure { stem, caption } => match embed {
+                        Some(dir) => h.push_str(&format!(
+                            "<figure><img src=\"{u}\" alt=\"{c}\"><figcaption>{c}</figcaption></figure>\n",
+                            u = data_uri(&dir.join(format!("{stem}.png")))?,
+                            c = escape(caption)
+                        )),
+                        None => h.push_str(&format!(
+                            "<figure><a href=\"plots/{s}.svg\"><img src=\"plots/{s}.png\" alt=\"{c}\"></a>\
+                             <figcaption>{c} (<a href=\"plots/{s}.svg\">SVG</a>)</figcaption></figure>\n",
+                            s = escape(stem),
+                            c = escape(caption)
+                        )),
+                    },
                     Block::Table { header, rows } => {
                         let status = header.iter().position(|c| c == "result");
                         h.push_str("<table>\n<tr>");
@@ -124,18 +157,25 @@ impl Doc {
                         }
                         h.push_str("</table>\n");
                     }
-                    Block::Image { file, caption } => h.push_str(&format!(
-                        "<figure><a href=\"plots/{f}\"><img src=\"plots/{f}\" alt=\"{c}\"></a>\
-                         <figcaption>{c}</figcaption></figure>\n",
-                        f = escape(file),
-                        c = escape(caption)
-                    )),
+                    Block::Image { file, caption } => match embed {
+                        Some(dir) => h.push_str(&format!(
+                            "<figure><img src=\"{u}\" alt=\"{c}\"><figcaption>{c}</figcaption></figure>\n",
+                            u = data_uri(&dir.join(file))?,
+                            c = escape(caption)
+                        )),
+                        None => h.push_str(&format!(
+                            "<figure><a href=\"plots/{f}\"><img src=\"plots/{f}\" alt=\"{c}\"></a>\
+                             <figcaption>{c}</figcaption></figure>\n",
+                            f = escape(file),
+                            c = escape(caption)
+                        )),
+                    },
                     Block::Pre(p) => h.push_str(&format!("<pre>{}</pre>\n", escape(p))),
                 }
             }
         }
         h.push_str("</body>\n</html>\n");
-        h
+        Ok(h)
     }
 
     pub fn to_markdown(&self) -> String {

@@ -43,6 +43,8 @@ pub struct Plan {
     pub runs: Vec<PlannedRun>,
     pub calibration_dir: Option<PathBuf>,
     pub stress_dir: Option<PathBuf>,
+    /// Every image embedded in `report.html` (`hardsoft report --single-file`).
+    pub single_file: bool,
 }
 
 /// One finished run folder of a report.
@@ -145,7 +147,8 @@ pub fn render(plan: &Plan, started: Instant) -> anyhow::Result<ReportResult> {
     doc.sections.push(timing);
     let html_path = out.join("report.html");
     let md_path = out.join("report.md");
-    hardsoft_series::write_atomic(&html_path, doc.to_html().as_bytes())?;
+    let html = if plan.single_file { doc.to_single_file_html(&plots)? } else { doc.to_html() };
+    hardsoft_series::write_atomic(&html_path, html.as_bytes())?;
     hardsoft_series::write_atomic(&md_path, doc.to_markdown().as_bytes())?;
     let records: Vec<CheckRecord> = checks.iter().map(|(s, g)| CheckRecord::new(s, g)).collect();
     hardsoft_series::checks::write_checks(&out.join("checks.json"), &records)?;
@@ -747,6 +750,7 @@ pub fn scene_checks(run: &RunData) -> anyhow::Result<Vec<GateResult>> {
             let se = if d.se_pooled.is_finite() { d.se_pooled } else { 0.0 };
             let tol = err + 3.0 * se;
             out.push(GateResult {
+                error: None,
                 id: format!("ed-j-{}", fmt_tc(c.ed_tau_c0)),
                 metric: format!("max over τ of |E_ED/E_J − 1|, third-order Ψ, τ_c(0) = {}", fmt_tc(c.ed_tau_c0)),
                 value: d.value.abs(),
@@ -771,6 +775,7 @@ pub fn scene_checks(run: &RunData) -> anyhow::Result<Vec<GateResult>> {
                 let (_, pm, se_m) = peak(md);
                 let tol = 3.0 * (se_e * se_e + se_m * se_m).sqrt();
                 out.push(GateResult {
+                    error: None,
                     id: format!("ed-above-md-{}", fmt_tc(c.ed_tau_c0)),
                     metric: format!(
                         "peak E/E_τ of ED minus that of MD at τ_c(0) = {} (must exceed the tolerance)",
@@ -814,6 +819,7 @@ pub fn scene_checks(run: &RunData) -> anyhow::Result<Vec<GateResult>> {
                 }
                 if worst_tol.is_finite() {
                     out.push(GateResult {
+                        error: None,
                         id: format!("md-{code}-{}", fmt_tc(c.md_tau_c0.unwrap_or(0.0))),
                         metric: format!(
                             "|mean over replicas of E_MD/E_{} − 1|, paired, at the worst τ",
@@ -848,6 +854,7 @@ pub fn scene_checks(run: &RunData) -> anyhow::Result<Vec<GateResult>> {
             }
             if run.scene.dim == 3 && !r.is_empty() {
                 out.push(GateResult {
+                    error: None,
                     id: format!(
                         "ed-fc{}",
                         if c.label.is_empty() { String::new() } else { format!("-{}", fmt_tc(c.ed_tau_c0)) }

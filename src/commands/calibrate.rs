@@ -2,7 +2,7 @@
 //! point and hands the folders to the calibration analysis
 //! ([`hardsoft_checks::calibration`]).
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 pub use hardsoft_checks::calibration::describe;
 use hardsoft_checks::calibration::{self, CalibrationRecord, Point, PointRecord, COLUMNS};
 use hardsoft_core::scene::{Calibrate, EngineKind, Param};
@@ -17,11 +17,15 @@ pub fn calibrate(name: &str, scene: &Scene, out: &Path, force: bool, progress: b
     let cal = scene.calibrate.clone().unwrap_or_default();
     let mut with_cal = scene.clone();
     with_cal.calibrate = Some(cal.clone());
-    with_cal.validate().context("the scene cannot be calibrated")?;
+    with_cal.validate().context("the scene cannot be calibrated").map_err(hardsoft_series::bad_input)?;
     if out.join("calibration.csv").exists() && !force {
-        bail!("{} already holds a calibration; choose another --out or pass --force", out.display());
+        return Err(hardsoft_series::refuse(format_args!(
+            "{} already holds a calibration; choose another --out or pass --force",
+            out.display()
+        )));
     }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    // One command at a time in the folder (it creates it).
+    let _lock = hardsoft_series::FolderLock::take(out)?;
     let mut points = Vec::new();
     let nus: Vec<f64> = std::iter::once(scene.volume_fraction).chain(cal.volume_fraction.iter().copied()).collect();
     let rs: Vec<f64> = std::iter::once(scene.restitution).chain(cal.restitution.iter().copied()).collect();

@@ -2,7 +2,7 @@
 //! needs and is missing (scene runs, work-precision runs), then hands the
 //! folders to the renderer ([`hardsoft_reports::render`]).
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use hardsoft_core::scene::EngineKind;
 use hardsoft_core::Scene;
 use hardsoft_md::{phase_sweep, ContactLaw};
@@ -40,6 +40,10 @@ pub struct ReportOptions {
     /// (`fig2-right`), `Some(b)` = for every scene with MD, or none.
     pub work_precision: Option<bool>,
     pub progress: bool,
+    /// `--set key=value` overrides of the scenes' keys.
+    pub sets: Vec<String>,
+    /// Embed every plot in `report.html`, so that the file alone shows them.
+    pub single_file: bool,
 }
 
 /// What to report on.
@@ -59,7 +63,12 @@ fn folder_name(path: &Path, default: &str) -> String {
 }
 
 /// What `spec` names: the report's name and its inputs.
-fn resolve(spec: &str, path: &Path, special_dir: bool) -> anyhow::Result<(String, Vec<Input>)> {
+fn resolve(spec: &str, path: &Path, special_dir: bool, sets: &[String]) -> anyhow::Result<(String, Vec<Input>)> {
+    if (special_dir || is_run_dir(path)) && !sets.is_empty() {
+        return Err(hardsoft_series::refuse(format_args!(
+            "--set changes a scene before it runs; {spec} is a finished folder: report it without --set"
+        )));
+    }
     if special_dir {
         return Ok((folder_name(path, "calibration"), Vec::new()));
     }
@@ -69,18 +78,18 @@ fn resolve(spec: &str, path: &Path, special_dir: bool) -> anyhow::Result<(String
     if path.is_dir() && !COMPOSITES.iter().any(|(n, _)| *n == spec) && !scenes::BUILTIN.iter().any(|(n, _)| *n == spec)
     {
         // A folder that happens to share a built-in name does not hide it.
-        bail!(
+        return Err(hardsoft_series::refuse(format_args!(
             "{spec} is a folder but holds no run (no scene.toml): give a run folder, a scene file or a built-in scene"
-        );
+        )));
     }
     if let Some((n, parts)) = COMPOSITES.iter().find(|(n, _)| *n == spec) {
         let inputs = parts
             .iter()
-            .map(|p| scenes::load(p).map(|(n, s)| Input::Scene(n, Box::new(s))))
+            .map(|p| scenes::load_with(p, sets).map(|(n, s)| Input::Scene(n, Box::new(s))))
             .collect::<anyhow::Result<Vec<_>>>()?;
         return Ok((n.to_string(), inputs));
     }
-    let (n, s) = scenes::load(spec).map_err(|e| {
+    let (n, s) = scenes::load_with(spec, sets).map_err(|e| {
         let composite: Vec<&str> = COMPOSITES.iter().map(|c| c.0).collect();
         e.context(format!("reports of several scenes: {}", composite.join(", ")))
     })?;
@@ -95,12 +104,12 @@ fn check_out(out: &Path) -> anyhow::Result<()> {
     let second = parts.next().map(|c| c.as_os_str().to_string_lossy().into_owned());
     if first.as_deref() == Some("reports") {
         if let Some(name) = second.filter(|n| RESERVED.contains(&n.as_str())) {
-            bail!(
+            return Err(hardsoft_series::refuse(format_args!(
                 "--out = {}: reports/{name} belongs to the source tree (reserved names under reports/: {}); \
                  choose another name",
                 out.display(),
                 RESERVED.join(", ")
-            );
+            )));
         }
     }
     Ok(())
@@ -114,7 +123,7 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
     let path = Path::new(spec);
     let calibration_dir = calibration::is_calibration_dir(path);
     let stress_dir = !calibration_dir && stress::is_stress_dir(path);
-    let (name, inputs) = resolve(spec, path, calibration_dir || stress_dir)?;
+    let (name, inputs) = resolve(spec, path, calibration_dir || stress_dir, &opts.sets)?;
     let out = match (&opts.out, inputs.first()) {
         (Some(o), _) => o.clone(),
         (None, Some(Input::RunDir(p))) => p.clone(),
@@ -122,7 +131,8 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
         _ => PathBuf::from("reports").join(if opts.quick { format!("{name}-quick") } else { name.clone() }),
     };
     check_out(&out)?;
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    // One command at a time in the report's folder (it creates it).
+    let _lock = hardsoft_series::FolderLock::take(&out)?;
     if inputs.len() > 1 {
         // Side by side: a single-replica ED run uses one core.
         inputs.par_iter().try_for_each(|input| match input {
@@ -166,6 +176,7 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
         runs,
         calibration_dir: calibration_dir.then(|| path.to_path_buf()),
         stress_dir: stress_dir.then(|| path.to_path_buf()),
+        single_file: opts.single_file,
     };
     hardsoft_reports::render(&plan, started)
 }

@@ -41,6 +41,9 @@ pub struct Faults {
     pub md_steps_per_contact: Option<f64>,
     /// Runs the ED without the TC rule while the theory expects it.
     pub break_tc_rule: bool,
+    /// The run of this gate scene fails (every gate that reads it must be
+    /// reported as an error, and the others still run).
+    pub fail_scene: Option<&'static str>,
 }
 
 impl Faults {
@@ -135,6 +138,7 @@ impl Gate {
         let t0 = Instant::now();
         let m = (self.measure)(self, input)?;
         Ok(vec![GateResult {
+            error: None,
             id: self.id.clone(),
             metric: self.metric.clone(),
             value: m.value,

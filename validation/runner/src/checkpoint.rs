@@ -25,7 +25,7 @@ use anyhow::{bail, Context};
 use hardsoft_core::{CheckpointError, Dec, Enc};
 use hardsoft_series::interrupt::hooks;
 pub use hardsoft_series::interrupt::{
-    check_stop, install_signal_handlers, is_interrupted, request_stop, stop_requested, Interrupted,
+    check_stop, is_interrupted, request_stop, request_stop_by_signal, stop_requested, stop_signal, Interrupted,
 };
 use hardsoft_series::{write_atomic, Cell, Table};
 use std::path::{Path, PathBuf};

@@ -35,6 +35,11 @@ pub trait Columns<E> {
     /// Called once on a fresh engine, before the first row.
     fn start(&mut self, _engine: &E) {}
     fn row(&mut self, engine: &mut E) -> Vec<Cell>;
+    /// The work done so far for the progress lines, and its unit, when it
+    /// is not the engine's collisions (MD: steps).
+    fn work(&self, _engine: &E) -> Option<(&'static str, u64)> {
+        None
+    }
     fn save(&self, _e: &mut Enc) {}
     fn load(&mut self, _d: &mut Dec) -> Result<(), CheckpointError> {
         Ok(())
@@ -132,6 +137,20 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
         Grid::Times(ts) => ts.iter().map(|&t| Target::Time(t)).collect(),
         Grid::Collisions(cs) => cs.iter().map(|&c| Target::Collisions(c)).collect(),
     };
+    let mut lines = crate::progress::Lines::new(format!("{} {}", dir.display(), kind.name()));
+    let end = match grid {
+        Grid::Times(ts) => ts.last().copied().unwrap_or(0.0),
+        Grid::Collisions(cs) => cs.last().copied().unwrap_or(0) as f64,
+    };
+    let mut tick = |engine: &E, columns: &C| {
+        let (unit, count) = columns.work(engine).unwrap_or(("collisions", engine.collisions()));
+        let at = match grid {
+            Grid::Times(_) => engine.time(),
+            Grid::Collisions(_) => engine.collisions() as f64,
+        };
+        let t = engine.time();
+        lines.tick(scene.scaled_time(t), t, unit, count, if end > 0.0 { at / end } else { 0.0 });
+    };
     let snapshot = |engine: &E, p: &Progress, columns: &C, spatial: &Option<SpatialObserver>| {
         let mut e = Enc::new();
         engine.save(&mut e);
@@ -150,6 +169,7 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
             match engine.advance_some(targets[k], budget) {
                 Ok(true) => break,
                 Ok(false) => {
+                    tick(&engine, &columns);
                     if let Err(stop) = task.poll(|| snapshot(&engine, &p, &columns, &spatial)) {
                         p.table.write(csv)?;
                         return Err(stop);
@@ -182,6 +202,7 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
         (p.t_prev, p.c_prev) = (t, c);
         p.next = k + 1;
         pb.set_position(p.next as u64);
+        tick(&engine, &columns);
         if p.next < targets.len() {
             if let Err(stop) = task.poll(|| snapshot(&engine, &p, &columns, &spatial)) {
                 p.table.write(csv)?;

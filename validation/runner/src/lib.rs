@@ -10,6 +10,7 @@ pub mod driver;
 pub mod ed;
 pub mod limits;
 pub mod md;
+pub mod progress;
 pub mod reference;
 pub mod run;
 pub mod state;

@@ -29,6 +29,10 @@ impl<const D: usize> Columns<MdEngine<D>> for MdColumns {
             .map(Cell::Num)
             .collect()
     }
+
+    fn work(&self, md: &MdEngine<D>) -> Option<(&'static str, u64)> {
+        Some(("steps", md.steps()))
+    }
 }
 
 pub fn run_md<const D: usize>(

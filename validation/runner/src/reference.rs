@@ -3,7 +3,7 @@
 
 use crate::driver::EngineRun;
 use crate::state::obtain_state;
-use anyhow::{bail, Context};
+use anyhow::Context;
 use hardsoft_core::Scene;
 use hardsoft_core::State;
 use hardsoft_reference::{self as reference, ReferenceCode, ReferenceOptions};
@@ -16,10 +16,14 @@ use std::path::Path;
 pub fn export(code: &str, scene: &Scene, out: &Path, state: Option<&Path>, progress: bool) -> anyhow::Result<String> {
     let code: ReferenceCode = code.parse().context("hardsoft export CODE")?;
     if scene.is_sweep() || scene.replicas > 1 {
-        bail!("export writes one deck: give a scene without sweeps and with replicas = 1");
+        return Err(hardsoft_series::refuse(
+            "export writes one deck: give a scene without sweeps and with replicas = 1",
+        ));
     }
     if scene.md_contact_time().is_none() {
-        bail!("the deck takes its contact law from [md]: give [md] contact_time or tau_c0");
+        return Err(hardsoft_series::refuse(
+            "the deck takes its contact law from [md]: give [md] contact_time or tau_c0",
+        ));
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let options = reference_options(scene, code)?;

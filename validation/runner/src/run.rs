@@ -16,6 +16,7 @@ use hardsoft_series::provenance::{
     InitialState, InitialStates, Machine, Provenance, ProvenanceWall, ReferenceEntry, StateOrigin, GIT_COMMIT,
 };
 use hardsoft_series::summary::{CaseSummary, EngineSummary, SweepSummary, FORMAT_VERSION};
+use hardsoft_series::{bad_input, refuse, FolderLock, GuardStop};
 use hardsoft_series::{mean_table, sampling_grid, Grid, STATE_FILE};
 use hardsoft_series::{write_atomic, write_record, Cell, Final, Status, Summary, Table};
 use rayon::prelude::*;
@@ -77,7 +78,9 @@ pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunRe
         }
     }
     // Memory and time: refused up front when they cannot fit.
-    crate::limits::check(scene, rayon::current_num_threads())?;
+    crate::limits::check(scene, rayon::current_num_threads()).map_err(bad_input)?;
+    // One command at a time in a folder; released however the run ends.
+    let _lock = FolderLock::take(&opts.out)?;
     prepare_folder(&opts.out, opts.force, opts.resume)?;
     let identity = RunIdentity {
         name: name.to_string(),
@@ -110,9 +113,9 @@ pub fn run(name: &str, scene: &Scene, opts: &RunOptions) -> anyhow::Result<RunRe
 /// checkpoint, continued.
 pub fn resume(out: &Path, progress: bool) -> anyhow::Result<RunResult> {
     if out.join("summary.json").exists() {
-        bail!("{} holds a finished run (summary.json): nothing to resume", out.display());
+        return Err(refuse(format_args!("{} holds a finished run (summary.json): nothing to resume", out.display())));
     }
-    let id = RunIdentity::read(out)?;
+    let id = RunIdentity::read(out).map_err(bad_input)?;
     let scene = Scene::from_toml(&id.scene_toml).context("the scene stored with the checkpoint")?;
     let opts = RunOptions {
         state: id.state.clone(),
@@ -129,23 +132,26 @@ fn prepare_folder(out: &Path, force: bool, resume: bool) -> anyhow::Result<()> {
     let finished = out.join("summary.json").exists();
     if resume {
         if finished {
-            bail!("{} holds a finished run (summary.json): nothing to resume", out.display());
+            return Err(refuse(format_args!(
+                "{} holds a finished run (summary.json): nothing to resume",
+                out.display()
+            )));
         }
         hardsoft_series::output::remove_stale_temporaries(out)?;
         return Ok(());
     }
     if finished && !force {
-        bail!(
+        return Err(refuse(format_args!(
             "{} already holds a run (summary.json); choose another --out or pass --force to overwrite it",
             out.display()
-        );
+        )));
     }
     if out.join(crate::checkpoint::DIR).exists() && !force {
-        bail!(
+        return Err(refuse(format_args!(
             "{} holds an interrupted run: continue it with `hardsoft run --resume {}`, or pass --force to start over",
             out.display(),
             out.display()
-        );
+        )));
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
 }
@@ -184,13 +190,13 @@ fn run_dim<const D: usize>(
     let out = &opts.out;
     let m = scene.replicas;
     if opts.state.is_some() && m > 1 {
-        bail!("--state gives one initial state, but the scene asks for replicas = {m}");
+        return Err(refuse(format_args!("--state gives one initial state, but the scene asks for replicas = {m}")));
     }
     write_atomic(&out.join("scene.toml"), scene.to_toml().as_bytes())?;
     let starts = initial_states::<D>(scene, opts, ck)?;
     let sweep = scene.is_sweep();
     let mut references = Vec::new();
-    let mut failure: Option<String> = None;
+    let mut failure: Option<(String, bool)> = None;
     let mut cases_summary = Vec::new();
     let swept_keys: Vec<String> = scene.swept().iter().map(|(k, _)| k.to_string()).collect();
     let mut sweep_rows = Table::new(&["case", "folder", "status"]);
@@ -244,8 +250,12 @@ fn run_dim<const D: usize>(
         })
     };
     write_record(&out.join("summary.json"), &summary)?;
-    if let Some(f) = failure {
-        bail!("{f}\n(the rows up to the failure are kept in {}; summary.json says what happened)", out.display());
+    if let Some((f, guard)) = failure {
+        let msg =
+            format!("{f}\n(the rows up to the failure are kept in {}; summary.json says what happened)", out.display());
+        // ED and MD stop on their guards (collapse, overlap, instability);
+        // a reference code that failed is not one of them.
+        return Err(if guard { GuardStop(msg).into() } else { anyhow::anyhow!(msg) });
     }
     Ok(RunResult { out: out.clone(), summary })
 }
@@ -337,7 +347,7 @@ fn summarize_case<const D: usize>(
     case_dir: &Path,
     starts: &[Start<D>],
     outcomes: &[Vec<EngineOutcome>],
-    failure: &mut Option<String>,
+    failure: &mut Option<(String, bool)>,
 ) -> anyhow::Result<CaseSummary> {
     let m = scene.replicas;
     let sweep = scene.is_sweep();
@@ -348,7 +358,8 @@ fn summarize_case<const D: usize>(
             if let Some(err) = &o.error {
                 let rep = if m > 1 { format!(" (replica {k})") } else { String::new() };
                 let at = if sweep { format!(" [{}]", case.label) } else { String::new() };
-                failure.get_or_insert_with(|| format!("{} engine{rep}{at}: {err}", kind.name()));
+                let guard = matches!(kind, EngineKind::Ed | EngineKind::Md);
+                failure.get_or_insert_with(|| (format!("{} engine{rep}{at}: {err}", kind.name()), guard));
             }
         }
         let summary = if m == 1 {

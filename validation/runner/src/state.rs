@@ -15,14 +15,16 @@ pub fn obtain_state<const D: usize>(
     progress: bool,
 ) -> anyhow::Result<(State<D>, StateOrigin)> {
     if let Some(p) = path {
-        let s = State::<D>::read(p)?;
-        check_state_matches(scene, &s)?;
+        let s = State::<D>::read(p).map_err(hardsoft_series::bad_input)?;
+        check_state_matches(scene, &s).map_err(hardsoft_series::bad_input)?;
         return Ok((s, StateOrigin::File { source: p.display().to_string() }));
     }
     let pb = progress_bar(progress, 1000, "thermalize");
+    let mut lines = crate::progress::Lines::new(format!("initial state (seed {})", scene.seed));
     // Stops on a signal; a resumed run thermalizes again (deterministic).
     let (s, prep) = initial_state::<D>(&scene.init_config(), &mut |done, total| {
         pb.set_position((done * 1000).checked_div(total).unwrap_or(1000));
+        lines.tick(Some(0.0), 0.0, "collisions", done, if total > 0 { done as f64 / total as f64 } else { 1.0 });
         !crate::checkpoint::stop_requested()
     })?;
     pb.finish_and_clear();

@@ -511,6 +511,7 @@ pub fn run_suite() -> Vec<GateResult> {
                 Expect::Refuse { fragment } => (format!("refusal naming `{fragment}`"), 0.0),
             };
             GateResult {
+                error: None,
                 id: r.id.clone(),
                 metric: r.metric.into(),
                 value,

@@ -11,6 +11,10 @@ use std::path::Path;
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GateResult {
     pub detail: Value,
+    /// Why the gate could not be measured (its run or its evaluation
+    /// failed): an error, not a failed gate. Absent when it was measured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
     pub id: String,
     pub metric: String,
     pub passed: bool,

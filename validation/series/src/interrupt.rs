@@ -1,8 +1,10 @@
 //! Stopping a run on request (SIGINT, SIGTERM, or the test hooks): every
-//! long loop polls [`stop_requested`] and leaves with [`Interrupted`].
+//! long loop polls [`stop_requested`] and leaves with [`Interrupted`]. The
+//! signals themselves are caught by the program (`src/main.rs`), which
+//! calls [`request_stop_by_signal`]; no library installs a handler.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, AtomicU64, Ordering};
 use std::sync::OnceLock;
 
 /// The folder of a run's checkpoint files.
@@ -27,21 +29,19 @@ pub fn is_interrupted(err: &anyhow::Error) -> bool {
     err.chain().any(|e| e.is::<Interrupted>())
 }
 
-extern "C" fn on_signal(_: libc::c_int) {
-    // A second signal ends the process at once (nothing else here is
-    // async-signal-safe but the atomic and `_exit`).
-    if STOP.swap(true, Ordering::SeqCst) {
-        unsafe { libc::_exit(130) };
-    }
+/// The signal that asked for the stop (0: none, or a test hook).
+static SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+/// A stop asked for by `signal` (SIGINT, SIGTERM): the program's signal
+/// handling calls this; the exit status is 128 + the signal's number.
+pub fn request_stop_by_signal(signal: i32) {
+    let _ = SIGNAL.compare_exchange(0, signal, Ordering::SeqCst, Ordering::SeqCst);
+    request_stop();
 }
 
-/// SIGINT and SIGTERM ask running tasks to write their checkpoint and stop.
-pub fn install_signal_handlers() {
-    let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
-    unsafe {
-        libc::signal(libc::SIGINT, handler);
-        libc::signal(libc::SIGTERM, handler);
-    }
+/// The signal that asked for the stop, if one did.
+pub fn stop_signal() -> Option<i32> {
+    Some(SIGNAL.load(Ordering::SeqCst)).filter(|&s| s != 0)
 }
 
 pub fn request_stop() {

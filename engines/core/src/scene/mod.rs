@@ -23,15 +23,73 @@ impl Scene {
         Ok(scene)
     }
 
+    /// Parses a scene with `sets` applied (`key=value`, dotted keys into
+    /// sections: `md.steps_per_contact=100`; the value is TOML, or a string
+    /// where it does not parse as one), then checks it as
+    /// [`Scene::from_toml`] does, with the same messages.
+    pub fn from_toml_with(text: &str, sets: &[String]) -> Result<Self, SceneError> {
+        if sets.is_empty() {
+            return Self::from_toml(text);
+        }
+        let parse = |e: toml::de::Error| SceneError::Parse(e.to_string().trim_end().to_string());
+        let mut table: toml::Table = toml::from_str(text).map_err(parse)?;
+        for set in sets {
+            apply_set(&mut table, set)?;
+        }
+        Self::from_toml(&toml::to_string(&table).expect("a TOML table serialises"))
+    }
+
     /// The resolved scene, defaults filled in, as TOML.
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a scene always serialises")
     }
 }
 
+/// One `--set key=value` into the scene's table.
+fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), SceneError> {
+    let bad = |why: String| SceneError::Parse(format!("--set {set}: {why}"));
+    let (key, raw) =
+        set.split_once('=').ok_or_else(|| bad("expected KEY=VALUE, e.g. md.steps_per_contact=100".into()))?;
+    let path: Vec<&str> = key.trim().split('.').map(str::trim).collect();
+    if path.iter().any(|k| k.is_empty()) {
+        return Err(bad(format!("`{key}` is not a key (dotted names such as md.steps_per_contact)")));
+    }
+    let raw = raw.trim();
+    // TOML where it parses (numbers, booleans, lists, quoted strings), else
+    // the text itself as a string.
+    let value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+    let (last, sections) = path.split_last().expect("at least one key");
+    let mut at = table;
+    for (i, k) in sections.iter().enumerate() {
+        let entry = at.entry(k.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        at = entry.as_table_mut().ok_or_else(|| bad(format!("`{}` is not a section", path[..=i].join("."))))?;
+    }
+    at.insert(last.to_string(), value);
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_set_is_checked_as_the_same_key_in_the_file() {
+        let base = "dim = 3\nparticles = 300\nvolume_fraction = 0.25\nrestitution = 0.9\n[md]\ntau_c0 = 0.1\n";
+        let set = |s: &[&str]| Scene::from_toml_with(base, &s.iter().map(|x| x.to_string()).collect::<Vec<_>>());
+        let s = set(&["md.steps_per_contact=100", "restitution=0.8", "engines=[\"ed\", \"md\"]"]).unwrap();
+        assert_eq!(s.md.steps_per_contact, Some(Param::One(100.0)));
+        assert_eq!(s.restitution, 0.8);
+        assert_eq!(s.engines, vec![EngineKind::Ed, EngineKind::Md]);
+        // The same message as the key written in the file.
+        let in_file = Scene::from_toml(&base.replace("0.9", "1.5")).unwrap_err();
+        assert_eq!(set(&["restitution=1.5"]).unwrap_err(), in_file);
+        assert!(matches!(set(&["md.no_such_key=1"]), Err(SceneError::Parse(m)) if m.contains("no_such_key")));
+        assert!(matches!(set(&["restitution"]), Err(SceneError::Parse(m)) if m.contains("KEY=VALUE")));
+        assert!(matches!(set(&["restitution.x=1"]), Err(SceneError::Parse(m)) if m.contains("`restitution` is not")));
+    }
 
     #[test]
     fn sweeps_expand_into_labelled_cases() {
