@@ -176,7 +176,7 @@ fn sigterm_writes_a_checkpoint_and_the_run_resumes_to_the_same_files() {
     let killed = Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
     assert!(killed.success());
     let o = child.wait_with_output().unwrap();
-    assert_eq!(o.status.code(), Some(130), "{}", text(&o));
+    assert_eq!(o.status.code(), Some(143), "{}", text(&o));
     assert!(dir.path().join("run/checkpoint/0-0-ed.ckpt").is_file(), "the engine's snapshot is written");
     // The rows so far are flushed to the series.
     let rows = std::fs::read_to_string(dir.path().join("run/ed.csv")).unwrap().lines().count();

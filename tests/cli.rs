@@ -265,8 +265,8 @@ fn bench_refuses_bad_flags_by_name() {
         (&["bench", "ed", "--nu", "0.9"][..], "volume_fraction"),
         (&["bench", "ed", "--steps", "10"][..], "--steps is for `bench md`"),
         (&["bench", "md", "--collisions", "10"][..], "--collisions and --tau are for `bench ed`"),
-        (&["bench", "md", "--vs", "gromacs"][..], "--vs = `gromacs`"),
-        (&["bench", "xx"][..], "bench engine `xx`"),
+        (&["bench", "md", "--vs", "gromacs"][..], "invalid value 'gromacs' for '--vs <VS>'"),
+        (&["bench", "xx"][..], "invalid value 'xx' for '<ENGINE>'"),
         (&["bench", "md", "--threads", "0"][..], "--threads = 0"),
         (&["bench", "ed", "--thermalize=-1"][..], "thermalize_collisions"),
     ] {

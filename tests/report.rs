@@ -7,6 +7,7 @@
 
 mod common;
 
+use base64::Engine as _;
 use common::{clusters_2d, hardsoft};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -150,10 +151,54 @@ fn report_of_a_small_run_has_every_image_and_renders_in_chromium() {
         eprintln!("SKIPPED Chromium rendering: no chromium in PATH (apt-get install chromium)");
         return;
     };
-    let profile = dir.path().join("chromium-profile");
-    std::fs::create_dir_all(&profile).unwrap();
     let shot = dir.path().join("screenshot.png");
-    let page = format!("file://{}", rep.join("report.html").canonicalize().unwrap().display());
+    screenshot(&chromium, &rep.join("report.html"), &shot, &dir.path().join("chromium-profile"));
+    let (w, h, distinct) = decode_png(&shot);
+    assert_eq!((w, h), (1200, 3000), "screenshot size");
+    assert!(distinct >= 3, "the screenshot is blank");
+
+    // --single-file: the page alone, in a folder of its own, shows its plots.
+    let single =
+        hardsoft(dir.path(), &["report", run_dir.to_str().unwrap(), "--out", "single", "--single-file", "--quiet"]);
+    assert!(single.status.success(), "{}", String::from_utf8_lossy(&single.stderr));
+    let alone = dir.path().join("alone");
+    std::fs::create_dir_all(&alone).unwrap();
+    std::fs::copy(dir.path().join("single/report.html"), alone.join("report.html")).unwrap();
+    let page = std::fs::read_to_string(alone.join("report.html")).unwrap();
+    let images = attribute_values(&page, "src");
+    assert!(images.len() >= 4, "{} images", images.len());
+    for (k, src) in images.iter().enumerate() {
+        let b64 = src.strip_prefix("data:image/png;base64,").unwrap_or_else(|| panic!("not embedded: {src:.60}"));
+        let png = base64::engine::general_purpose::STANDARD.decode(b64).expect("base64");
+        let file = dir.path().join(format!("embedded-{k}.png"));
+        std::fs::write(&file, png).unwrap();
+        let (w, h, distinct) = decode_png(&file);
+        assert!(w >= 400 && h >= 300 && distinct >= 3, "embedded image {k}: {w}×{h}");
+    }
+    assert!(attribute_values(&page, "href").iter().all(|h| h.starts_with('#')), "a link to a file beside the page");
+    assert_eq!(std::fs::read_dir(&alone).unwrap().count(), 1, "nothing beside the page");
+    // Rendered alone, and against the same page with its images broken:
+    // the plots are what differs.
+    let broken = alone.join("broken.html");
+    let mut cut = page.clone();
+    for src in &images {
+        cut = cut.replace(src.as_str(), "data:image/png;base64,AAAA");
+    }
+    std::fs::write(&broken, cut).unwrap();
+    let (shot_alone, shot_broken) = (dir.path().join("alone.png"), dir.path().join("broken.png"));
+    screenshot(&chromium, &alone.join("report.html"), &shot_alone, &dir.path().join("profile-alone"));
+    screenshot(&chromium, &broken, &shot_broken, &dir.path().join("profile-broken"));
+    let (a, b) = (pixels(&shot_alone), pixels(&shot_broken));
+    let differing = a.chunks(4).zip(b.chunks(4)).filter(|(p, q)| p != q).count();
+    println!("single file: {} images embedded; {differing} of 1200×3000 pixels differ with them broken", images.len());
+    // The first plot alone is at least 400×300 of the 1200×3000 window.
+    assert!(differing > 400 * 300, "only {differing} pixels differ: the embedded images did not render");
+}
+
+/// A headless Chromium screenshot of `page`, 1200×3000.
+fn screenshot(chromium: &Path, page: &Path, shot: &Path, profile: &Path) {
+    std::fs::create_dir_all(profile).unwrap();
+    let url = format!("file://{}", page.canonicalize().unwrap().display());
     let status = Command::new(chromium)
         .args([
             "--headless",
@@ -167,14 +212,22 @@ fn report_of_a_small_run_has_every_image_and_renders_in_chromium() {
             &format!("--user-data-dir={}", profile.display()),
             &format!("--screenshot={}", shot.display()),
             "--window-size=1200,3000",
-            &page,
+            &url,
         ])
         .output()
         .expect("chromium starts");
     assert!(status.status.success(), "chromium failed: {}", String::from_utf8_lossy(&status.stderr));
-    let (w, h, distinct) = decode_png(&shot);
-    assert_eq!((w, h), (1200, 3000), "screenshot size");
-    assert!(distinct >= 3, "the screenshot is blank");
+}
+
+/// The pixels of a PNG as RGBA bytes.
+fn pixels(path: &Path) -> Vec<u8> {
+    let mut decoder = png::Decoder::new(std::fs::File::open(path).unwrap());
+    decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::ALPHA);
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    buf.truncate(info.buffer_size());
+    buf
 }
 
 #[test]

@@ -3,7 +3,24 @@
 //! fault runs reuse the ci suite's simulations wherever the scene is
 //! unchanged, so nothing heavy runs twice.
 use hardsoft::commands::validate::{self as gates, Faults, Suite};
+use std::path::Path;
 use std::process::Command;
+
+/// Checks `junit` with `xmllint --schema` against the Ant JUnit schema of
+/// `tests/data/junit/` (skipped without xmllint unless `.ci/test` asks).
+fn assert_valid_junit(junit: &Path) {
+    let schema = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/junit/JUnit.xsd");
+    let o = match Command::new("xmllint").arg("--noout").arg("--schema").arg(&schema).arg(junit).output() {
+        Ok(o) => o,
+        Err(e) => {
+            assert_ne!(std::env::var("HARDSOFT_REQUIRE_XMLLINT").as_deref(), Ok("1"), "xmllint: {e}");
+            eprintln!("SKIPPED the JUnit schema check: no xmllint (apt-get install libxml2-utils)");
+            return;
+        }
+    };
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && err.contains("validates"), "{}: {err}", junit.display());
+}
 
 const GATES: [&str; 11] = [
     "ed-enskog-2d",
@@ -40,6 +57,7 @@ fn ci_suite_passes_and_every_fault_fails_its_gate() {
         doc.descendants().filter(|n| n.has_tag_name("testcase")).filter_map(|n| n.attribute("name")).collect();
     assert_eq!(names, GATES);
     assert_eq!(doc.descendants().filter(|n| n.has_tag_name("failure")).count(), 0);
+    assert_valid_junit(&junit);
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(ci.join("summary.json")).unwrap()).unwrap();
     for g in summary["gates"].as_array().unwrap() {
@@ -59,6 +77,43 @@ fn ci_suite_passes_and_every_fault_fails_its_gate() {
             &["ed-tc-j-0.03", "ed-tc-j-0.1", "ed-tc-j-0.3"],
         ),
     ];
+    // A gate whose run fails is an error in summary.json and the JUnit
+    // file; every other gate is still measured (and passes, as above).
+    let failing = Faults { fail_scene: Some("enskog-2d"), ..Faults::default() };
+    let out = dir.path().join("run-error");
+    let mut printed = Vec::new();
+    let v = gates::validate_with(Suite::Ci, &out, failing, Some(&ci), &mut |g| printed.push(g.id.clone())).unwrap();
+    let junit = dir.path().join("junit-error.xml");
+    assert!(!gates::write_reports(&v, &out, Some(&junit)).unwrap());
+    assert_eq!(printed, GATES, "each gate is reported as it finishes");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let rows = summary["gates"].as_array().unwrap();
+    assert_eq!(rows.len(), GATES.len());
+    for g in rows {
+        let errored = g["id"] == "ed-enskog-2d";
+        assert_eq!(g["passed"], !errored, "{g}");
+        assert_eq!(g["error"].as_str().is_some_and(|e| e.contains("enskog-2d was made to fail")), errored, "{g}");
+    }
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    let doc = roxmltree::Document::parse(&xml).expect("JUnit parses");
+    let suite = doc.descendants().find(|n| n.has_tag_name("testsuite")).unwrap();
+    assert_eq!(
+        (suite.attribute("tests"), suite.attribute("errors"), suite.attribute("failures")),
+        (Some("11"), Some("1"), Some("0"))
+    );
+    let error = doc.descendants().find(|n| n.has_tag_name("error")).unwrap();
+    assert_eq!(error.parent().unwrap().attribute("name"), Some("ed-enskog-2d"));
+    assert!(error.attribute("message").unwrap().contains("made to fail"));
+    for n in doc.descendants().filter(|n| n.has_tag_name("testcase")) {
+        assert!(n.attribute("time").unwrap().parse::<f64>().unwrap() >= 0.0);
+    }
+    // A start time per gate, and the suite's.
+    let stamps = doc.descendants().filter(|n| n.attribute("name").is_some_and(|a| a.ends_with(".timestamp")));
+    assert_eq!(stamps.count(), GATES.len());
+    assert!(suite.attribute("timestamp").is_some_and(|t| t.len() == 19));
+    assert_valid_junit(&junit);
+
     for (name, faults, must_fail) in cases {
         let results = gates::validate(Suite::Ci, &dir.path().join(name), faults, Some(&ci)).unwrap();
         print!("{name}:\n{}", gates::table(&results));
