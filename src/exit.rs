@@ -50,7 +50,6 @@ pub fn is_stop(status: u8) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use anyhow::Context;
 
     #[test]
     fn each_kind_of_error_has_its_status() {

@@ -70,6 +70,10 @@ fn signalled(dir: &Path, signal: &str) -> Option<i32> {
     o.status.code()
 }
 
+/// A row of the exit-status table: what, the arguments, the environment,
+/// the status and a fragment of what the command says.
+type Row<'a> = (&'a str, &'a [&'a str], &'a [(&'a str, String)], i32, &'a str);
+
 #[test]
 fn each_exit_status_says_what_ended_the_command() {
     let dir = tempfile::tempdir().unwrap();
@@ -84,7 +88,7 @@ fn each_exit_status_says_what_ended_the_command() {
     // Process 1 always exists: the folder is in use.
     std::fs::write(d.join("busy/.hardsoft.lock"), "1\n").unwrap();
     let stop_hook = [("HARDSOFT_STOP_AFTER_POLLS", "5".to_string())];
-    let table: [(&str, &[&str], &[(&str, String)], i32, &str); 12] = [
+    let table: [Row; 12] = [
         ("a run", &["run", "small.toml", "--out", "ok", "--quiet"], &[], 0, "run written to ok"),
         (
             "a failed check, --strict",

@@ -132,7 +132,7 @@ pub fn validate_with(
     let suite_started = Utc::now();
     if suite == Suite::Stress {
         let results = hardsoft_runner::stress::run_suite();
-        results.iter().for_each(|r| on_gate(r));
+        results.iter().for_each(&mut *on_gate);
         let started = vec![suite_started; results.len()];
         return Ok(Validation { results, started, suite_started });
     }
