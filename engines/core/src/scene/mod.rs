@@ -77,7 +77,7 @@ mod tests {
 
     #[test]
     fn a_set_is_checked_as_the_same_key_in_the_file() {
-        let base = "dim = 3\nparticles = 300\nvolume_fraction = 0.25\nrestitution = 0.9\n[md]\ntau_c0 = 0.1\n";
+        let base = "dim = 3\nparticles = 300\nvolume_fraction = 0.25\nrestitution = 0.9\n[stop]\ntau = 2.0\n[md]\ntau_c0 = 0.1\n";
         let set = |s: &[&str]| Scene::from_toml_with(base, &s.iter().map(|x| x.to_string()).collect::<Vec<_>>());
         let s = set(&["md.steps_per_contact=100", "restitution=0.8", "engines=[\"ed\", \"md\"]"]).unwrap();
         assert_eq!(s.md.steps_per_contact, Some(Param::One(100.0)));
