@@ -138,12 +138,26 @@ fn a_stale_lock_is_taken_over_and_released() {
     assert!(dir.path().join("r/summary.json").is_file());
 }
 
+/// 2D, N = 20000, ED to τ = 300: about 4 s on one core (8 s when the
+/// machine is shared), of which 3.5 s in the engine.
+fn progress_run() -> String {
+    common::scene(
+        2,
+        20000,
+        0.25,
+        0.8,
+        3,
+        "engines = [\"ed\"]\n[init]\nthermalize_collisions = 20\n[stop]\ntau = 300.0\n[ed]\ntau_c0 = 0.01\n\
+         [output]\nsamples = 60\n",
+    )
+}
+
 /// Off a terminal a run prints a progress line per task at the interval;
 /// `--quiet` silences them.
 #[test]
 fn piped_runs_print_progress_lines_at_the_interval() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("long.toml"), long_run()).unwrap();
+    std::fs::write(dir.path().join("long.toml"), progress_run()).unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_hardsoft"))
         .current_dir(dir.path())
         .args(["run", "long.toml", "--out", "run", "--progress-every", "1"])
@@ -180,6 +194,7 @@ fn piped_runs_print_progress_lines_at_the_interval() {
     // The τ of the lines grows; the collisions too.
     let tau = |l: &str| l.split("tau=").nth(1).unwrap().split(' ').next().unwrap().parse::<f64>().unwrap();
     assert!(ed.windows(2).all(|w| tau(&w[1].1) > tau(&w[0].1)));
+    println!("{} progress lines of the engine in {total:.1} s", ed.len());
     let quiet = hardsoft(dir.path(), &["run", "long.toml", "--out", "q", "--quiet", "--progress-every", "1"]);
     assert!(quiet.status.success());
     assert!(!String::from_utf8_lossy(&quiet.stderr).contains("tau="), "{}", text(&quiet));
