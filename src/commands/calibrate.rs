@@ -3,7 +3,7 @@
 //! ([`hardsoft_checks::calibration`]).
 
 use crate::commands::shards::{run_share, Planned};
-use anyhow::{bail, Context};
+use anyhow::Context;
 pub use hardsoft_checks::calibration::describe;
 use hardsoft_checks::calibration::{self, CalibrationRecord, Point, PointRecord, COLUMNS};
 use hardsoft_core::scene::{Calibrate, EngineKind, Param};
@@ -43,7 +43,7 @@ fn settings(scene: &Scene) -> anyhow::Result<Calibrate> {
     let cal = scene.calibrate.clone().unwrap_or_default();
     let mut with_cal = scene.clone();
     with_cal.calibrate = Some(cal.clone());
-    with_cal.validate().context("the scene cannot be calibrated")?;
+    with_cal.validate().context("the scene cannot be calibrated").map_err(hardsoft_series::bad_input)?;
     Ok(cal)
 }
 
@@ -104,9 +104,13 @@ pub fn calibrate_share(
 pub fn calibrate(name: &str, scene: &Scene, out: &Path, force: bool, progress: bool) -> anyhow::Result<Vec<Point>> {
     let cal = settings(scene)?;
     if out.join("calibration.csv").exists() && !force {
-        bail!("{} already holds a calibration; choose another --out or pass --force", out.display());
+        return Err(hardsoft_series::refuse(format_args!(
+            "{} already holds a calibration; choose another --out or pass --force",
+            out.display()
+        )));
     }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    // One command at a time in the folder (it creates it).
+    let _lock = hardsoft_series::FolderLock::take(out)?;
     let mut points = Vec::new();
     for p in grid(scene, &cal) {
         let (sub, dir) = point(scene, p, out);

@@ -12,6 +12,7 @@ pub mod import;
 pub mod limits;
 pub mod md;
 pub mod merge;
+pub mod progress;
 pub mod reference;
 pub mod run;
 pub mod shard;

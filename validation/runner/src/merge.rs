@@ -60,8 +60,8 @@ impl Given {
     }
 }
 
-/// Merges the shard folders `dirs` (in any order) into `out`.
-pub fn merge(out: &Path, dirs: &[PathBuf]) -> anyhow::Result<RunResult> {
+/// The shards to merge, read and checked: one run, every task once.
+fn check(out: &Path, dirs: &[PathBuf]) -> anyhow::Result<(Vec<Given>, Scene)> {
     if dirs.is_empty() {
         bail!("give the shard folders to merge: `hardsoft merge OUT SHARD_DIR...`");
     }
@@ -73,6 +73,13 @@ pub fn merge(out: &Path, dirs: &[PathBuf]) -> anyhow::Result<RunResult> {
     let scene = Scene::from_toml(&given[0].identity.scene_toml)
         .with_context(|| format!("the scene stored with {}", given[0].dir.display()))?;
     check_tasks(&scene, &given)?;
+    Ok((given, scene))
+}
+
+/// Merges the shard folders `dirs` (in any order) into `out`.
+pub fn merge(out: &Path, dirs: &[PathBuf]) -> anyhow::Result<RunResult> {
+    // Every refusal comes before anything is written, as bad input.
+    let (given, scene) = check(out, dirs).map_err(hardsoft_series::bad_input)?;
     let tmp = beside(out)?;
     let result = gather(&tmp, &given).and_then(|()| {
         let identity = RunIdentity {

@@ -43,12 +43,14 @@ pub fn obtain_state_from<const D: usize>(
     progress: bool,
 ) -> anyhow::Result<(State<D>, StateOrigin)> {
     if let Some(src) = source {
-        return read_state::<D>(scene, src, true);
+        return read_state::<D>(scene, src, true).map_err(hardsoft_series::bad_input);
     }
     let pb = progress_bar(progress, 1000, "thermalize");
+    let mut lines = crate::progress::Lines::new(format!("initial state (seed {})", scene.seed));
     // Stops on a signal; a resumed run thermalizes again (deterministic).
     let (s, prep) = initial_state::<D>(&scene.init_config(), &mut |done, total| {
         pb.set_position((done * 1000).checked_div(total).unwrap_or(1000));
+        lines.tick(Some(0.0), 0.0, "collisions", done, if total > 0 { done as f64 / total as f64 } else { 1.0 });
         !crate::checkpoint::stop_requested()
     })?;
     pb.finish_and_clear();
