@@ -35,7 +35,7 @@ fn prefetch_all<T>(p: *const T) {
 impl<const D: usize> EdEngine<D> {
     /// Prefetches for the two events after the present one: the
     /// particle's own records two events ahead, and one event ahead (whose
-    /// events are then in cache) its partner's and its list members'.
+    /// events are then in cache) its partner's.
     #[inline(always)]
     pub(crate) fn prefetch_upcoming(&self) {
         let lists = self.strategy == Strategy::NeighbourLists;
