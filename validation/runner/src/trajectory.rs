@@ -123,6 +123,13 @@ impl TrajectoryWriter {
 
     /// After [`Self::load`]: the part file cut back to the checkpoint's length.
     pub fn restore_file(&self) -> anyhow::Result<()> {
+        // Stopped between `finish` (the rename) and the task's finished
+        // record: the whole file is under its name, and begins with the
+        // bytes the checkpoint counted. Take it back as the part file.
+        if !self.part.exists() && self.path.exists() {
+            std::fs::rename(&self.path, &self.part)
+                .with_context(|| format!("cannot rename {} back to {}", self.path.display(), self.part.display()))?;
+        }
         let f = std::fs::OpenOptions::new().write(true).open(&self.part).with_context(|| {
             format!("the trajectory part file {} of the checkpoint is missing", self.part.display())
         })?;
