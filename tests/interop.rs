@@ -39,13 +39,18 @@ fn available(cmd: &str, require: &str) -> bool {
     ok
 }
 
-fn ase_available() -> bool {
-    let ok = Command::new("python3").args(["-c", "import ase"]).output().is_ok_and(|o| o.status.success());
-    if !ok {
+/// A Python that imports ASE: the one on PATH, or the system's (Debian's
+/// `python3-ase` installs for `/usr/bin/python3`, which a pyenv or venv on
+/// PATH hides).
+fn ase_python() -> Option<&'static str> {
+    let found = ["python3", "/usr/bin/python3"]
+        .into_iter()
+        .find(|p| Command::new(p).args(["-c", "import ase"]).output().is_ok_and(|o| o.status.success()));
+    if found.is_none() {
         assert_ne!(std::env::var("HARDSOFT_REQUIRE_ASE").as_deref(), Ok("1"), "ASE is not installed");
-        eprintln!("SKIPPED: python3 cannot import ase");
+        eprintln!("SKIPPED: neither python3 nor /usr/bin/python3 can import ase");
     }
-    ok
+    found
 }
 
 /// The particle lines of a state file (positions and velocities, 17 digits).
@@ -158,12 +163,12 @@ fn trajectories_are_read_by_ase_and_back_as_starting_configurations() {
     }
     let md = frames(&d.join("run/trajectory-md.xyz"));
     assert_eq!(md.len(), 5);
-    if ase_available() {
+    if let Some(python) = ase_python() {
         for (file, ours) in [
             ("run/trajectory-ed.xyz", traj.clone()),
             ("run/snapshots/tau_0.5.xyz", frames(&d.join("run/snapshots/tau_0.5.xyz"))),
         ] {
-            let o = Command::new("python3").args(["-c", ASE_SCRIPT, file]).current_dir(d).output().unwrap();
+            let o = Command::new(python).args(["-c", ASE_SCRIPT, file]).current_dir(d).output().unwrap();
             ok(&o);
             let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
             let got = v.as_array().unwrap();
