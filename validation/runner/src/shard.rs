@@ -5,7 +5,7 @@
 //! ([`crate::limits`]), not by their count: the tasks are dealt out, the
 //! costliest first, each to the shard it leaves least loaded, a shard
 //! that lacks the task's replica paying for that initial state too (each
-//! shard makes the states of its replicas from the seed, bit-identical to
+//! shard makes the states of its replicas from the scene's random seed, bit-identical to
 //! a full run's). The deal depends on the scene alone, so every shard
 //! process computes the same split.
 
