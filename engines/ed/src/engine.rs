@@ -383,6 +383,10 @@ impl<const D: usize> EdEngine<D> {
         let j = ev.partner as usize;
         if ev.stamp != self.stamp[j] {
             self.counters.stale += 1;
+            // Nothing is due before `t`, so the reprediction scans from
+            // there: from the time of the last stop instead, it would
+            // depend on where a caller stopped the run.
+            self.time = t;
             // The runner-up, if its partner has not collided since: every
             // other pair of `i` whose partner has not either comes no
             // sooner (the rest were seen by their partners' own scans).
