@@ -14,7 +14,7 @@ use common::{apply, mutation_with, one_of, Mutation};
 const CASES: u32 = 10_000;
 
 fn config() -> ProptestConfig {
-    ProptestConfig { cases: CASES, failure_persistence: None, ..ProptestConfig::default() }
+    common::config(CASES)
 }
 
 /// Scene keys with values from a grammar that mixes valid, out-of-range,

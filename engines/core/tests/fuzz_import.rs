@@ -71,7 +71,7 @@ fn allocation_bound(len: usize) -> usize {
 }
 
 fn config() -> ProptestConfig {
-    ProptestConfig { cases: CASES, failure_persistence: None, ..ProptestConfig::default() }
+    common::config(CASES)
 }
 
 fn scene(n: usize) -> Scene {
@@ -252,4 +252,30 @@ proptest! {
     ) {
         check(&apply(&dump_text(&state(n, seed)), &m), frame, n)?;
     }
+}
+
+/// Found by the fuzz test: a coordinate of 1e300 was read, and its particle
+/// landed outside [0, L) (`x − L⌊x/L⌋` is round-off there, and `x` minus
+/// the origin may overflow). Such positions are refused, naming the
+/// particle and axis; unwrapped positions a few sides out are wrapped in.
+#[test]
+fn far_positions_are_refused_and_unwrapped_ones_wrapped() {
+    let sc = scene(5);
+    let mut s = state(5, 3);
+    let l = s.pbox.length;
+    for far in [1e300, -1e300, 1.5e6 * l] {
+        let mut bad = s.clone();
+        bad.positions[2][1] = far;
+        let c = import::read(&dump_text(&bad), None).expect("a well-formed dump");
+        let e = c.to_state::<3>(&sc).expect_err("a position far from the box").to_string();
+        assert!(e.contains("particle 2") && e.contains("has y ="), "{e}");
+    }
+    let original = s.positions[4][0];
+    s.positions[4][0] += 3.0 * l;
+    s.positions[1][2] -= 2.0 * l;
+    let c = import::read(&dump_text(&s), None).expect("a well-formed dump");
+    let (read, _) = c.to_state::<3>(&sc).expect("unwrapped positions a few sides out");
+    // The shift by 3L and back costs at most an ulp of 4L.
+    assert!((read.positions[4][0] - original).abs() <= 4.0 * l * f64::EPSILON, "{}", read.positions[4][0]);
+    assert!(read.positions.iter().all(|x| x.iter().all(|c| (0.0..l).contains(c))));
 }

@@ -40,6 +40,9 @@ pub const ED_OVERLAP_TOLERANCE: f64 = 1e-9;
 /// digits by the codes, so read back exactly; other programs may round the
 /// last digit).
 const MATCH_TOLERANCE: f64 = 1e-12;
+/// How many box sides from the box a position may lie (see
+/// `Configuration::check_near`).
+pub const FAR_SIDES: f64 = 1e6;
 
 /// The formats a starting configuration may have.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -91,6 +94,12 @@ pub enum ImportError {
     DiameterMismatch { particle: usize, file: f64, scene: f64 },
     #[error("particle {particle} (in file order) has {what} = {value}: a 2D scene takes particles in the plane z = 0 with vz = 0")]
     NotPlanar { particle: usize, what: &'static str, value: f64 },
+    #[error(
+        "particle {particle} (in file order) has {axis} = {value:e}, more than {limit:e} box sides from the box: \
+         positions outside the box are wrapped in (unwrapped coordinates), but not from this far, where the \
+         wrapped coordinate would be round-off"
+    )]
+    FarPosition { particle: usize, axis: &'static str, value: f64, limit: f64 },
     #[error(
         "particles {i} and {j} (from 0, in the order of the state) overlap by {overlap:e} σ, more than {limit:e} σ \
          {reason}"
@@ -251,6 +260,7 @@ impl Configuration {
         if D == 2 {
             self.check_planar()?;
         }
+        self.check_near(D, l)?;
         let pbox = PeriodicBox::new(l);
         let positions =
             self.positions.iter().map(|p| pbox.wrap(Vector::<D>::from_fn(|k, _| p[k] - self.bounds[k].0))).collect();
@@ -281,6 +291,24 @@ impl Configuration {
         };
         let how = Imported { format: self.format, frame: self.frame, frames: self.frames, velocities_drawn: drawn };
         Ok((state, how))
+    }
+
+    /// Unwrapped positions are wrapped into the box, but `x − L⌊x/L⌋`
+    /// loses a digit per decade of `x/L`, and `x` minus the origin may
+    /// overflow: positions more than [`FAR_SIDES`] sides from the box are
+    /// refused (the wrapped coordinate there has at most 6 correct digits
+    /// fewer than the file's, and from ~10^16 sides none).
+    fn check_near(&self, dim: usize, l: f64) -> Result<(), ImportError> {
+        let limit = FAR_SIDES * l;
+        for (i, p) in self.positions.iter().enumerate() {
+            for (k, axis) in ["x", "y", "z"].into_iter().enumerate().take(dim) {
+                let d = p[k] - self.bounds[k].0;
+                if !(d.abs() <= limit) {
+                    return Err(ImportError::FarPosition { particle: i, axis, value: p[k], limit: FAR_SIDES });
+                }
+            }
+        }
+        Ok(())
     }
 
     fn check_planar(&self) -> Result<(), ImportError> {

@@ -3,6 +3,18 @@
 #![allow(dead_code)]
 
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
+
+/// The property tests' configuration: `cases` inputs drawn from a fixed
+/// seed, so that every run (CI's too) tries the same inputs and a failure
+/// is one a rerun shows again; `PROPTEST_RNG_SEED` draws other ones.
+pub fn config(cases: u32) -> ProptestConfig {
+    let base = ProptestConfig { cases, failure_persistence: None, ..ProptestConfig::default() };
+    if std::env::var_os("PROPTEST_RNG_SEED").is_some() {
+        return base;
+    }
+    ProptestConfig { rng_seed: RngSeed::Fixed(0x6861_7264_736f_6674), ..base }
+}
 
 /// One of `values`, as a string; with the weight of one arm per value
 /// among the arms of a `prop_oneof!`.
