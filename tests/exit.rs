@@ -152,15 +152,21 @@ fn progress_run() -> String {
     )
 }
 
+/// The progress interval of the test: short enough that the engine's part
+/// of the run (about 1.5 s on a quiet machine, 4 s on a shared one) spans
+/// several intervals on any machine.
+const INTERVAL: f64 = 0.3;
+
 /// Off a terminal a run prints a progress line per task at the interval;
 /// `--quiet` silences them.
 #[test]
 fn piped_runs_print_progress_lines_at_the_interval() {
+    let every = INTERVAL.to_string();
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("long.toml"), progress_run()).unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_hardsoft"))
         .current_dir(dir.path())
-        .args(["run", "long.toml", "--out", "run", "--progress-every", "1"])
+        .args(["run", "long.toml", "--out", "run", "--progress-every", &every])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -182,20 +188,21 @@ fn piped_runs_print_progress_lines_at_the_interval() {
         assert!(fields[6].starts_with("left="), "{l}");
         assert!(l.is_ascii(), "{l}");
     }
-    // Never more often than the interval (0.1 s of slack for the pipe),
-    // and one per second of the run, less the state's preparation and the
-    // first second.
+    // Never more often than the interval (a third of it as slack for the
+    // pipe), and one per interval of the run, less the state's preparation
+    // and the first and last interval.
     for w in ed.windows(2) {
-        assert!(w[1].0 - w[0].0 > 0.9, "lines {:.2} s apart: {lines:?}", w[1].0 - w[0].0);
+        assert!(w[1].0 - w[0].0 > INTERVAL * 2.0 / 3.0, "lines {:.2} s apart: {lines:?}", w[1].0 - w[0].0);
     }
-    let prepared = lines.iter().find(|(_, l)| l.contains("run ed:")).map_or(total, |(t, _)| *t - 1.0);
-    assert!(ed.len() as f64 >= (total - prepared - 2.0).floor(), "{} lines in {total:.1} s: {lines:?}", ed.len());
+    let prepared = lines.iter().find(|(_, l)| l.contains("run ed:")).map_or(total, |(t, _)| *t - INTERVAL);
+    let intervals = ((total - prepared) / INTERVAL - 2.0).floor();
+    assert!(ed.len() as f64 >= intervals, "{} lines in {total:.1} s: {lines:?}", ed.len());
     assert!(ed.len() >= 2, "{lines:?}");
     // The τ of the lines grows; the collisions too.
     let tau = |l: &str| l.split("tau=").nth(1).unwrap().split(' ').next().unwrap().parse::<f64>().unwrap();
     assert!(ed.windows(2).all(|w| tau(&w[1].1) > tau(&w[0].1)));
     println!("{} progress lines of the engine in {total:.1} s", ed.len());
-    let quiet = hardsoft(dir.path(), &["run", "long.toml", "--out", "q", "--quiet", "--progress-every", "1"]);
+    let quiet = hardsoft(dir.path(), &["run", "long.toml", "--out", "q", "--quiet", "--progress-every", &every]);
     assert!(quiet.status.success());
     assert!(!String::from_utf8_lossy(&quiet.stderr).contains("tau="), "{}", text(&quiet));
 }
