@@ -303,7 +303,7 @@ impl Configuration {
         for (i, p) in self.positions.iter().enumerate() {
             for (k, axis) in ["x", "y", "z"].into_iter().enumerate().take(dim) {
                 let d = p[k] - self.bounds[k].0;
-                if !(d.abs() <= limit) {
+                if d.is_nan() || d.abs() > limit {
                     return Err(ImportError::FarPosition { particle: i, axis, value: p[k], limit: FAR_SIDES });
                 }
             }
