@@ -2,8 +2,7 @@
 //! eight bodies: the same operations in the same order as the portable
 //! form, so the same bits (no fused multiply-add: Rust fuses nothing).
 
-use super::{Frame, Kernels};
-use crate::collision::ROUND_OFF_APPROACH;
+use super::{lanes, Frame, Kernels};
 use crate::types::{Body, LANES, MAX_NEIGHBOURS, NO_SLOT};
 use core::arch::x86_64::*;
 
@@ -11,7 +10,7 @@ use core::arch::x86_64::*;
 pub(crate) struct Avx2;
 
 /// Four lanes of [`Portable::lane_times`](super::Portable) for the bodies
-/// at `rows`. The bodies' leading doubles are read as rows, two at a time
+/// at `rows` ([`lanes::pair_times`] on their columns). The bodies' leading doubles are read as rows, two at a time
 /// (two 16-byte loads per pair of bodies into one register), and turned
 /// into columns by unpacking: `x_k` is column `k`, `v_k` column `D + k`,
 /// `t` column `2D` (the layout of `Body`). On Zen 3 this is faster than
@@ -22,7 +21,6 @@ pub(crate) struct Avx2;
 /// AVX2 as for [`Kernels`]; every row points at a body.
 #[inline(always)]
 unsafe fn four<const D: usize, const MIN_IMAGE: bool>(rows: [*const f64; 4], f: &Frame<D>) -> __m256d {
-    let Frame { now, xi, vi, sigma, length, .. } = *f;
     const {
         assert!(core::mem::offset_of!(Body<D>, x) == 0);
         assert!(core::mem::offset_of!(Body<D>, v) == 8 * D);
@@ -31,7 +29,6 @@ unsafe fn four<const D: usize, const MIN_IMAGE: bool>(rows: [*const f64; 4], f: 
     // SAFETY: the caller's contract; each body holds 8 doubles' worth of
     // bytes (64), and the columns read are the first 2D + 2 ≤ 8.
     unsafe {
-        let now = _mm256_set1_pd(now);
         let zero = _mm256_setzero_pd();
         let mut col = [zero; 8];
         for q in 0..=D {
@@ -41,51 +38,11 @@ unsafe fn four<const D: usize, const MIN_IMAGE: bool>(rows: [*const f64; 4], f: 
             col[2 * q] = _mm256_unpacklo_pd(even, odd);
             col[2 * q + 1] = _mm256_unpackhi_pd(even, odd);
         }
-        let half = 0.5 * length;
-        let dt = _mm256_sub_pd(now, col[2 * D]);
-        let lengths = _mm256_set1_pd(length);
-        let (mut b, mut r2, mut v2) = (zero, zero, zero);
+        let (mut x, mut v) = ([zero; D], [zero; D]);
         for k in 0..D {
-            let v = col[D + k];
-            let xj = _mm256_add_pd(col[k], _mm256_mul_pd(v, dt));
-            let own = _mm256_set1_pd(xi[k]);
-            let r = _mm256_sub_pd(xj, own);
-            let below = _mm256_cmp_pd::<_CMP_LT_OQ>(r, _mm256_set1_pd(-half));
-            let above = _mm256_cmp_pd::<_CMP_GT_OQ>(r, _mm256_set1_pd(half));
-            let r = if MIN_IMAGE {
-                // minimum_image: (r + (L if r < −L/2)) − (L if r > L/2).
-                let up = _mm256_and_pd(below, lengths);
-                let down = _mm256_and_pd(above, lengths);
-                _mm256_sub_pd(_mm256_add_pd(r, up), down)
-            } else {
-                // x_j − (x_i − s), s = −L above, +L below, else 0.
-                let shift = _mm256_blendv_pd(_mm256_and_pd(below, lengths), _mm256_set1_pd(-length), above);
-                _mm256_sub_pd(xj, _mm256_sub_pd(own, shift))
-            };
-            let w = _mm256_sub_pd(v, _mm256_set1_pd(vi[k]));
-            // Left to right from the first term, as pair_times_or_inf sums.
-            if k == 0 {
-                (b, r2, v2) = (_mm256_mul_pd(r, w), _mm256_mul_pd(r, r), _mm256_mul_pd(w, w));
-            } else {
-                b = _mm256_add_pd(b, _mm256_mul_pd(r, w));
-                r2 = _mm256_add_pd(r2, _mm256_mul_pd(r, r));
-                v2 = _mm256_add_pd(v2, _mm256_mul_pd(w, w));
-            }
+            (x[k], v[k]) = (col[k], col[D + k]);
         }
-        let c = _mm256_sub_pd(r2, _mm256_set1_pd(sigma * sigma));
-        let bb = _mm256_mul_pd(b, b);
-        let disc = _mm256_sub_pd(bb, _mm256_mul_pd(v2, c));
-        let approaching = _mm256_and_pd(
-            _mm256_cmp_pd::<_CMP_LT_OQ>(b, zero),
-            _mm256_cmp_pd::<_CMP_GE_OQ>(bb, _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(ROUND_OFF_APPROACH), r2), v2)),
-        );
-        let touching = _mm256_cmp_pd::<_CMP_LE_OQ>(c, zero);
-        // max(disc, 0) is 0 for NaN (the second operand), as f64::max.
-        let root = _mm256_sqrt_pd(_mm256_max_pd(disc, zero));
-        let t = _mm256_blendv_pd(_mm256_div_pd(c, _mm256_sub_pd(root, b)), zero, touching);
-        let meets = _mm256_and_pd(approaching, _mm256_or_pd(touching, _mm256_cmp_pd::<_CMP_GE_OQ>(disc, zero)));
-        let t = _mm256_blendv_pd(_mm256_set1_pd(f64::INFINITY), t, meets);
-        _mm256_add_pd(now, t)
+        lanes::pair_times::<__m256d, D, MIN_IMAGE>(x, v, col[2 * D], f)
     }
 }
 

@@ -1,8 +1,7 @@
 //! The kernels in AVX-512 registers, eight lanes: the same operations in
 //! the same order as the portable form, so the same bits.
 
-use super::{Frame, Kernels};
-use crate::collision::ROUND_OFF_APPROACH;
+use super::{lanes, Frame, Kernels};
 use crate::types::{Body, LANES, MAX_NEIGHBOURS, NO_SLOT};
 use core::arch::x86_64::*;
 
@@ -11,16 +10,16 @@ pub(crate) struct Avx512;
 
 impl Kernels for Avx512 {
     /// [`Portable::lane_times`](super::Portable) in
-    /// AVX-512 registers: eight bodies gathered per field, then the same
-    /// operations in the same order (IEEE arithmetic is exact per lane, and
-    /// Rust fuses nothing), so the same times to the bit.
+    /// AVX-512 registers: eight bodies gathered per field, then
+    /// [`lanes::pair_times`], the operations of the AVX2 form in the same
+    /// order (IEEE arithmetic is exact per lane, and Rust fuses nothing),
+    /// so the same times to the bit.
     #[inline(always)]
     unsafe fn lane_times<const D: usize, const MIN_IMAGE: bool>(
         body: &[Body<D>],
         lane: &[u32; LANES],
         f: &Frame<D>,
     ) -> [f64; LANES] {
-        let Frame { now, xi, vi, sigma, length, .. } = *f;
         assert!(lane.iter().all(|&j| (j as usize) < body.len()));
         let mut out = [0.0; LANES];
         // SAFETY: the CPU has AVX-512F and the caller is compiled for it (the
@@ -28,7 +27,6 @@ impl Kernels for Avx512 {
         // bodies (the gathers read them).
         unsafe {
             const { assert!(LANES == 8 && core::mem::size_of::<Body<D>>() == 64) };
-            let half = 0.5 * length;
             let base = body.as_ptr().cast::<f64>();
             // Bodies are 64 bytes = 8 doubles apart.
             let idx = _mm256_slli_epi32::<3>(_mm256_loadu_si256(lane.as_ptr().cast()));
@@ -37,54 +35,15 @@ impl Kernels for Avx512 {
             let field = |offset: usize| -> *const f64 { base.add(offset / 8) };
             let x0 = core::mem::offset_of!(Body<D>, x);
             let v0 = core::mem::offset_of!(Body<D>, v);
-            let dt = _mm512_sub_pd(
-                _mm512_set1_pd(now),
-                _mm512_i32gather_pd::<8>(idx, field(core::mem::offset_of!(Body<D>, t))),
-            );
-            let (zero, lengths) = (_mm512_setzero_pd(), _mm512_set1_pd(length));
-            let (mut b, mut r2, mut v2) = (zero, zero, zero);
+            let t = _mm512_i32gather_pd::<8>(idx, field(core::mem::offset_of!(Body<D>, t)));
+            let zero = _mm512_setzero_pd();
+            let (mut x, mut v) = ([zero; D], [zero; D]);
             for k in 0..D {
-                let v = _mm512_i32gather_pd::<8>(idx, field(v0 + 8 * k));
-                let xj = _mm512_add_pd(_mm512_i32gather_pd::<8>(idx, field(x0 + 8 * k)), _mm512_mul_pd(v, dt));
-                let own = _mm512_set1_pd(xi[k]);
-                let r = _mm512_sub_pd(xj, own);
-                let below = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, _mm512_set1_pd(-half));
-                let above = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r, _mm512_set1_pd(half));
-                let r = if MIN_IMAGE {
-                    // minimum_image: (r + (L if r < −L/2)) − (L if r > L/2).
-                    let up = _mm512_maskz_mov_pd(below, lengths);
-                    let down = _mm512_maskz_mov_pd(above, lengths);
-                    _mm512_sub_pd(_mm512_add_pd(r, up), down)
-                } else {
-                    // x_j − (x_i − s), s = −L above, +L below, else 0.
-                    let shift = _mm512_mask_mov_pd(_mm512_maskz_mov_pd(below, lengths), above, _mm512_set1_pd(-length));
-                    _mm512_sub_pd(xj, _mm512_sub_pd(own, shift))
-                };
-                let w = _mm512_sub_pd(v, _mm512_set1_pd(vi[k]));
-                // Left to right from the first term, as pair_times_or_inf sums.
-                if k == 0 {
-                    (b, r2, v2) = (_mm512_mul_pd(r, w), _mm512_mul_pd(r, r), _mm512_mul_pd(w, w));
-                } else {
-                    b = _mm512_add_pd(b, _mm512_mul_pd(r, w));
-                    r2 = _mm512_add_pd(r2, _mm512_mul_pd(r, r));
-                    v2 = _mm512_add_pd(v2, _mm512_mul_pd(w, w));
-                }
+                x[k] = _mm512_i32gather_pd::<8>(idx, field(x0 + 8 * k));
+                v[k] = _mm512_i32gather_pd::<8>(idx, field(v0 + 8 * k));
             }
-            let c = _mm512_sub_pd(r2, _mm512_set1_pd(sigma * sigma));
-            let bb = _mm512_mul_pd(b, b);
-            let disc = _mm512_sub_pd(bb, _mm512_mul_pd(v2, c));
-            let approaching = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(b, zero)
-                & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(
-                    bb,
-                    _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(ROUND_OFF_APPROACH), r2), v2),
-                );
-            let touching = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(c, zero);
-            // max(disc, 0) is 0 for NaN, as f64::max.
-            let root = _mm512_sqrt_pd(_mm512_max_pd(disc, zero));
-            let t = _mm512_mask_mov_pd(_mm512_div_pd(c, _mm512_sub_pd(root, b)), touching, zero);
-            let meets = approaching & (touching | _mm512_cmp_pd_mask::<_CMP_GE_OQ>(disc, zero));
-            let t = _mm512_mask_mov_pd(_mm512_set1_pd(f64::INFINITY), meets, t);
-            _mm512_storeu_pd(out.as_mut_ptr(), _mm512_add_pd(_mm512_set1_pd(now), t));
+            let times = lanes::pair_times::<__m512d, D, MIN_IMAGE>(x, v, t, f);
+            _mm512_storeu_pd(out.as_mut_ptr(), times);
         }
         out
     }
