@@ -19,22 +19,7 @@ use std::process::{Command, Output};
 /// ED and MD from shared states, two replicas, a two-case sweep, and a
 /// trajectory per engine, replica and case.
 fn both() -> String {
-    let rest = r#"engines = ["ed", "md"]
-replicas = 2
-[init]
-thermalize_collisions = 20
-[stop]
-tau = 2.0
-[ed]
-tau_c0 = 0.05
-[md]
-tau_c0 = [0.05, 0.1]
-steps_per_contact = 20
-[output]
-samples = 40
-trajectory = { every_tau = 0.25 }
-"#;
-    common::scene(3, 400, 0.25, 0.9, 11, rest)
+    common::ed_md(400, 11, 2.0, 40, "trajectory = { every_tau = 0.25 }\n")
 }
 
 /// 2D clusters and snapshots (xyz and PNG).

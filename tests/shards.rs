@@ -14,21 +14,7 @@ use std::path::Path;
 /// 3D, ED and MD, two replicas, a two-case sweep of the MD contact time:
 /// 8 tasks.
 fn scene_3d(seed: u64) -> String {
-    let rest = r#"engines = ["ed", "md"]
-replicas = 2
-[init]
-thermalize_collisions = 20
-[stop]
-tau = 1.0
-[ed]
-tau_c0 = 0.05
-[md]
-tau_c0 = [0.05, 0.1]
-steps_per_contact = 20
-[output]
-samples = 20
-"#;
-    common::scene(3, 300, 0.25, 0.9, seed, rest)
+    common::ed_md(300, seed, 1.0, 20, "")
 }
 
 /// JSON keys a merged run may differ in beyond timing fields: the

@@ -36,6 +36,29 @@ pub fn scene(dim: usize, particles: usize, nu: f64, r: f64, seed: u64, rest: &st
     format!("dim = {dim}\nparticles = {particles}\nvolume_fraction = {nu}\nrestitution = {r}\nseed = {seed}\n{rest}")
 }
 
+/// 3D (ν = 0.25, r = 0.9), ED and MD from shared states, two replicas, and a
+/// two-case sweep of the MD contact time: 8 tasks. `particles` to `tau`,
+/// on `samples` samples; `output` adds keys to `[output]`.
+pub fn ed_md(particles: usize, seed: u64, tau: f64, samples: usize, output: &str) -> String {
+    let rest = format!(
+        r#"engines = ["ed", "md"]
+replicas = 2
+[init]
+thermalize_collisions = 20
+[stop]
+tau = {tau:?}
+[ed]
+tau_c0 = 0.05
+[md]
+tau_c0 = [0.05, 0.1]
+steps_per_contact = 20
+[output]
+samples = {samples}
+{output}"#
+    );
+    scene(3, particles, 0.25, 0.9, seed, &rest)
+}
+
 /// 2D and strongly dissipative (ν = 0.25, r = 0.8): `particles` leave the
 /// HCS early and form clusters. ED with τ_c(0) = 0.01 to `tau`, clusters on
 /// 60 samples, snapshots at `snapshots` (a TOML list of τ) with the middle
