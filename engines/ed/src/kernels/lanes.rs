@@ -28,10 +28,9 @@ pub(crate) trait Lanes: Copy {
     /// `max(self, o)`, `o` where either is NaN (as `maxpd`, and as
     /// `f64::max` for `o = 0`).
     unsafe fn max(self, o: Self) -> Self;
-    unsafe fn lt(self, o: Self) -> Self::Mask;
-    unsafe fn gt(self, o: Self) -> Self::Mask;
-    unsafe fn le(self, o: Self) -> Self::Mask;
-    unsafe fn ge(self, o: Self) -> Self::Mask;
+    /// The lanes where `self P o` (`P` an ordered `_CMP_*_OQ`: false
+    /// where either is NaN).
+    unsafe fn cmp<const P: i32>(self, o: Self) -> Self::Mask;
     unsafe fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     unsafe fn or(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     /// `a` in the lanes of `m`, `b` in the others.
@@ -70,8 +69,8 @@ pub(crate) unsafe fn pair_times<L: Lanes, const D: usize, const MIN_IMAGE: bool>
             let xj = x[k].add(v[k].mul(dt));
             let own = L::splat(xi[k]);
             let r = xj.sub(own);
-            let below = r.lt(L::splat(-half));
-            let above = r.gt(L::splat(half));
+            let below = r.cmp::<_CMP_LT_OQ>(L::splat(-half));
+            let above = r.cmp::<_CMP_GT_OQ>(L::splat(half));
             let r = if MIN_IMAGE {
                 // minimum_image: (r + (L if r < −L/2)) − (L if r > L/2).
                 r.add(lengths.only(below)).sub(lengths.only(above))
@@ -93,21 +92,21 @@ pub(crate) unsafe fn pair_times<L: Lanes, const D: usize, const MIN_IMAGE: bool>
         let c = r2.sub(L::splat(sigma * sigma));
         let bb = b.mul(b);
         let disc = bb.sub(v2.mul(c));
-        let approaching = L::and(b.lt(zero), bb.ge(L::splat(ROUND_OFF_APPROACH).mul(r2).mul(v2)));
-        let touching = c.le(zero);
+        let approaching =
+            L::and(b.cmp::<_CMP_LT_OQ>(zero), bb.cmp::<_CMP_GE_OQ>(L::splat(ROUND_OFF_APPROACH).mul(r2).mul(v2)));
+        let touching = c.cmp::<_CMP_LE_OQ>(zero);
         // max(disc, 0) is 0 for NaN (the second operand), as f64::max.
         let root = disc.max(zero).sqrt();
         let t = L::select(touching, zero, c.div(root.sub(b)));
-        let meets = L::and(approaching, L::or(touching, disc.ge(zero)));
+        let meets = L::and(approaching, L::or(touching, disc.cmp::<_CMP_GE_OQ>(zero)));
         now.add(L::select(meets, t, L::splat(f64::INFINITY)))
     }
 }
 
-/// Writes the [`Lanes`] of a register type from its intrinsics: the
-/// arithmetic ones by name (`add` → `_mm256_add_pd`), the rest as given.
+/// Writes the [`Lanes`] of a register type from its intrinsics.
 macro_rules! impl_lanes {
-    ($reg:ty, $mask:ty, $set1:ident, $add:ident, $sub:ident, $mul:ident, $div:ident, $sqrt:ident, $max:ident,
-     cmp: |$a:ident, $b:ident, $p:ident| $cmp:expr,
+    ($reg:ty, $mask:ty, splat: $set1:ident, sqrt: $sqrt:ident, binary: { $($op:ident: $intr:ident),* },
+     cmp: $cmp:ident,
      and: |$ma:ident, $mb:ident| $and:expr,
      or: |$oa:ident, $ob:ident| $or:expr,
      select: |$m:ident, $x:ident, $y:ident| $select:expr,
@@ -119,52 +118,18 @@ macro_rules! impl_lanes {
                 unsafe { $set1(x) }
             }
             #[inline(always)]
-            unsafe fn add(self, o: Self) -> Self {
-                unsafe { $add(self, o) }
-            }
-            #[inline(always)]
-            unsafe fn sub(self, o: Self) -> Self {
-                unsafe { $sub(self, o) }
-            }
-            #[inline(always)]
-            unsafe fn mul(self, o: Self) -> Self {
-                unsafe { $mul(self, o) }
-            }
-            #[inline(always)]
-            unsafe fn div(self, o: Self) -> Self {
-                unsafe { $div(self, o) }
-            }
-            #[inline(always)]
             unsafe fn sqrt(self) -> Self {
                 unsafe { $sqrt(self) }
             }
+            $(
+                #[inline(always)]
+                unsafe fn $op(self, o: Self) -> Self {
+                    unsafe { $intr(self, o) }
+                }
+            )*
             #[inline(always)]
-            unsafe fn max(self, o: Self) -> Self {
-                unsafe { $max(self, o) }
-            }
-            #[inline(always)]
-            unsafe fn lt(self, o: Self) -> $mask {
-                let ($a, $b) = (self, o);
-                const $p: i32 = _CMP_LT_OQ;
-                unsafe { $cmp }
-            }
-            #[inline(always)]
-            unsafe fn gt(self, o: Self) -> $mask {
-                let ($a, $b) = (self, o);
-                const $p: i32 = _CMP_GT_OQ;
-                unsafe { $cmp }
-            }
-            #[inline(always)]
-            unsafe fn le(self, o: Self) -> $mask {
-                let ($a, $b) = (self, o);
-                const $p: i32 = _CMP_LE_OQ;
-                unsafe { $cmp }
-            }
-            #[inline(always)]
-            unsafe fn ge(self, o: Self) -> $mask {
-                let ($a, $b) = (self, o);
-                const $p: i32 = _CMP_GE_OQ;
-                unsafe { $cmp }
+            unsafe fn cmp<const P: i32>(self, o: Self) -> $mask {
+                unsafe { $cmp::<P>(self, o) }
             }
             // (AVX-512 masks are integers: `&` and `|` need no `unsafe`.)
             #[inline(always)]
@@ -190,18 +155,18 @@ macro_rules! impl_lanes {
     };
 }
 
-impl_lanes!(__m256d, __m256d, _mm256_set1_pd, _mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd, _mm256_div_pd,
-    _mm256_sqrt_pd, _mm256_max_pd,
-    cmp: |a, b, P| _mm256_cmp_pd::<P>(a, b),
+impl_lanes!(__m256d, __m256d, splat: _mm256_set1_pd, sqrt: _mm256_sqrt_pd,
+    binary: { add: _mm256_add_pd, sub: _mm256_sub_pd, mul: _mm256_mul_pd, div: _mm256_div_pd, max: _mm256_max_pd },
+    cmp: _mm256_cmp_pd,
     and: |a, b| _mm256_and_pd(a, b),
     or: |a, b| _mm256_or_pd(a, b),
     // blendv takes its second operand where the mask is set.
     select: |m, x, y| _mm256_blendv_pd(y, x, m),
     only: |r, m| _mm256_and_pd(m, r));
 
-impl_lanes!(__m512d, __mmask8, _mm512_set1_pd, _mm512_add_pd, _mm512_sub_pd, _mm512_mul_pd, _mm512_div_pd,
-    _mm512_sqrt_pd, _mm512_max_pd,
-    cmp: |a, b, P| _mm512_cmp_pd_mask::<P>(a, b),
+impl_lanes!(__m512d, __mmask8, splat: _mm512_set1_pd, sqrt: _mm512_sqrt_pd,
+    binary: { add: _mm512_add_pd, sub: _mm512_sub_pd, mul: _mm512_mul_pd, div: _mm512_div_pd, max: _mm512_max_pd },
+    cmp: _mm512_cmp_pd_mask,
     and: |a, b| a & b,
     or: |a, b| a | b,
     select: |m, x, y| _mm512_mask_mov_pd(y, m, x),
