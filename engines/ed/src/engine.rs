@@ -552,7 +552,9 @@ impl<const D: usize> Engine<D> for EdEngine<D> {
     }
 
     /// Events one at a time, so stopping after any of them and calling
-    /// again continues exactly as one call would.
+    /// again continues exactly as one call would; so does stopping at any
+    /// time: a stop moves no particle, and what is predicted after it
+    /// starts from the event's own time (see the stale events in `step`).
     fn advance_some(&mut self, target: Target, budget: u64) -> Result<bool, EngineError> {
         match target {
             Target::Time(t) => {
