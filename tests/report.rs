@@ -323,3 +323,34 @@ fn stress_report_has_the_stability_matrix_table_and_heat_map() {
     let svg = std::fs::read_to_string(dir.path().join("st/plots/stress-matrix.svg")).unwrap();
     roxmltree::Document::parse(&svg).expect("the heat map's SVG is XML");
 }
+
+/// `report fig1 --quick` (a few seconds): the snapshots past the quick stop
+/// τ = 10 are left out and the page says so; the replicated saturation run
+/// is not counted as a fifth single run, and its section says why it
+/// measures nothing (2 replicas).
+#[test]
+fn quick_fig1_report_says_what_it_left_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = std::time::Instant::now();
+    let out = hardsoft(dir.path(), &["report", "fig1", "--quick", "--out", "rep", "--quiet"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let md = page_with(
+        &dir.path().join("rep"),
+        "report.md",
+        &[
+            "snapshots at τ = 100, 1000, 3000 left out (past the stop)",
+            "Saturation regime over replicas (fig1-saturation)",
+            "the saturation regime is not measured: 2 replicas",
+            "no cluster-growth window within τ ≤ 10",
+        ],
+    );
+    // The regime table: one row per restitution of the four single runs.
+    for r in ["0.99", "0.95", "0.9", "0.8"] {
+        assert_eq!(md.matches(&format!("\n| {r} | ")).count(), 1, "rows of r = {r}:\n{md}");
+    }
+    for r in ["0.99", "0.95", "0.9", "0.8"] {
+        let snap = dir.path().join(format!("rep/runs/fig1-r{r}/snapshots/tau_10.xyz"));
+        assert!(snap.is_file(), "{} missing", snap.display());
+    }
+    assert!(t.elapsed().as_secs() < 60, "report fig1 --quick took {:?}", t.elapsed());
+}

@@ -185,9 +185,10 @@ pub fn sections(runs: &[&RunData], plots: &Path, findings: &mut Vec<String>) -> 
         if clusters.is_none() {
             continue;
         }
-        // Replicated runs are measured replica by replica; the figures of
-        // the paper are of single runs.
-        if ed.replicas.len() >= ENSEMBLE_REPLICAS {
+        // Replicated runs are measured replica by replica (or say why they
+        // cannot be: too few replicas); the figures of the paper are of
+        // single runs, and a mean over replicas is not one.
+        if ed.replicas.len() > 1 {
             ensembles.push(*d);
             continue;
         }
@@ -502,12 +503,21 @@ fn fc_points(tau: &[f64], fc: &[f64], te: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Each replica's saturation fits (`None` when fewer than
-/// [`ENSEMBLE_REPLICAS`] have one) and the plot of E and m_x over replicas
-/// (its file stem).
-fn ensemble_fits(d: &RunData, plots: &Path) -> anyhow::Result<Option<(Vec<ReplicaSaturation>, String)>> {
-    let Some(case) = d.cases.first() else { return Ok(None) };
-    let Some(ed) = case.engine("ed") else { return Ok(None) };
+/// Each replica's saturation fits and the plot of E and m_x over replicas
+/// (its file stem); `Err` says why there are none (fewer than
+/// [`ENSEMBLE_REPLICAS`] replicas, or replicas with a saturation window).
+type EnsembleFits = Result<(Vec<ReplicaSaturation>, String), String>;
+
+fn ensemble_fits(d: &RunData, plots: &Path) -> anyhow::Result<EnsembleFits> {
+    let Some(case) = d.cases.first() else { return Ok(Err("the run has no case".into())) };
+    let Some(ed) = case.engine("ed") else { return Ok(Err("the run has no ED series".into())) };
+    if ed.replicas.len() < ENSEMBLE_REPLICAS {
+        return Ok(Err(format!(
+            "{} replicas; the saturation regime is measured over at least {ENSEMBLE_REPLICAS} (the spread over \
+             replicas is its uncertainty)",
+            ed.replicas.len()
+        )));
+    }
     let te = d.scene.enskog_time0();
     let mut fits = Vec::new();
     let mut e_panel = Panel::new("τ", "E = K/K(0)", true, true);
@@ -541,7 +551,11 @@ fn ensemble_fits(d: &RunData, plots: &Path) -> anyhow::Result<Option<(Vec<Replic
     }
     let m = ed.replicas.len();
     if fits.len() < ENSEMBLE_REPLICAS {
-        return Ok(None);
+        return Ok(Err(format!(
+            "only {} of the {m} replicas have a window to fit (the last decade of the run, with m_x recorded); \
+             the saturation regime is measured over at least {ENSEMBLE_REPLICAS}",
+            fits.len()
+        )));
     }
     // The geometric mean over replicas (the arithmetic mean of E is the
     // hottest replica's), with the paper's two laws through its value at
@@ -569,14 +583,26 @@ fn ensemble_fits(d: &RunData, plots: &Path) -> anyhow::Result<Option<(Vec<Replic
     e_panel.legend_upper_left = false;
     let stem = format!("growth-saturation-{}", d.name);
     render(&Figure::new(format!("Saturation regime, {} replicas", m), vec![e_panel, m_panel]), plots, &stem)?;
-    Ok(Some((fits, stem)))
+    Ok(Ok((fits, stem)))
 }
 
 /// The saturation regime of a replicated run: each replica's exponents over
 /// the last decade, their mean with its interval, and the verdict against
 /// the paper's `E ∝ τ^−2`, `f_c ∝ τ^−1`.
 fn ensemble_section(d: &RunData, plots: &Path, findings: &mut Vec<String>) -> anyhow::Result<Option<Section>> {
-    let Some((fits, stem)) = ensemble_fits(d, plots)? else { return Ok(None) };
+    let (fits, stem) = match ensemble_fits(d, plots)? {
+        Ok(f) => f,
+        Err(why) => {
+            let mut s = Section::new(format!("Saturation regime over replicas ({})", d.name));
+            let text = format!(
+                "r = {} (N = {}): the saturation regime is not measured: {why}.",
+                d.scene.restitution, d.scene.particles
+            );
+            s.para(text.clone());
+            findings.push(format!("Saturation regime (2D): {text}"));
+            return Ok(Some(s));
+        }
+    };
     let Some(case) = d.cases.first() else { return Ok(None) };
     let m = case.engine("ed").map_or(0, |ed| ed.replicas.len());
     let (lo, hi) = (fits[0].e.lo, fits[0].e.hi);

@@ -315,6 +315,17 @@ pub fn quick_scene(scene: &Scene) -> (Scene, Option<String>) {
         if tau > cap {
             changed.push(format!("τ range {tau} → {cap}"));
             s.stop.tau = Some(cap);
+            // Snapshots past the shortened stop cannot be taken: left out
+            // (the scene refuses them), and the page says which.
+            let (kept, dropped): (Vec<f64>, Vec<f64>) = s.output.snapshots.iter().partition(|&&t| t <= cap);
+            if !dropped.is_empty() {
+                let list: Vec<String> = dropped.iter().map(|t| format!("{t}")).collect();
+                changed.push(format!("snapshots at τ = {} left out (past the stop)", list.join(", ")));
+                s.output.snapshots = kept;
+                if s.output.snapshots.is_empty() {
+                    s.output.snapshot_zoom = None;
+                }
+            }
         }
     }
     if !has_md && s.particles > 2000 {
