@@ -340,9 +340,13 @@ enum Command {
     /// merge them: OUT/slurm/shards.sbatch (task K runs `hardsoft run SCENE
     /// --shard K/M --out OUT/shards/K`), merge.sbatch (`hardsoft merge
     /// OUT/merged OUT/shards/*`) and submit.sh (the array, then the merge
-    /// with afterok on it). A shard warned before its time limit or
-    /// preempted writes its checkpoint and requeues itself; on restart it
-    /// resumes. Assumes a filesystem shared by the nodes.
+    /// with afterok on it). For a composite report (fig1, fig2, fig4), or
+    /// with --report / --calibrate, task K runs `hardsoft report|calibrate
+    /// SCENE --out OUT --shard K/M`, and the merge job merges each of its
+    /// runs into its folder under OUT and then runs the command without
+    /// --shard (which only renders or fits). A shard warned before its time
+    /// limit or preempted writes its checkpoint and requeues itself; on
+    /// restart it resumes. Assumes a filesystem shared by the nodes.
     Slurm(SlurmArgs),
     /// Write only the shared initial state of a scene (lattice, velocities,
     /// elastic thermalization).
@@ -391,12 +395,28 @@ struct ImportArgs {
 // The options of `hardsoft slurm` (its help text is the variant's).
 #[derive(clap::Args)]
 struct SlurmArgs {
-    /// Scene file (TOML) or built-in scene name.
+    /// Scene file (TOML), built-in scene name, or a composite report (fig1,
+    /// fig2, fig4: as with --report).
     scene: String,
-    /// M: the number of shards, one array task each (at most the scene's
-    /// tasks, replicas × cases × engines).
+    /// M: the number of shards, one array task each (at most the tasks,
+    /// replicas × cases × engines, of the scene or of all the runs of the
+    /// report or calibration).
     #[arg(long, value_name = "M")]
     shards: usize,
+    /// Shard `hardsoft report SCENE` (its scene's and work-precision runs)
+    /// instead of `hardsoft run SCENE`; OUT is the report's folder
+    /// [default: reports/<name>, reports/<name>-quick with --quick].
+    #[arg(long, conflicts_with = "calibrate")]
+    report: bool,
+    /// Shard `hardsoft calibrate SCENE` (the MD sweeps and ED alpha grids of
+    /// every point); OUT is the calibration's folder [default:
+    /// runs/calibrate-<name>].
+    #[arg(long)]
+    calibrate: bool,
+    /// The quick report (`hardsoft report --quick`): with --report or a
+    /// composite only.
+    #[arg(long)]
+    quick: bool,
     /// Slurm partition of both jobs [default: the cluster's default].
     #[arg(long, value_name = "P")]
     partition: Option<String>,
@@ -409,8 +429,9 @@ struct SlurmArgs {
     #[arg(long, value_name = "C", default_value_t = 1)]
     cpus: usize,
     /// Folder of the scripts (OUT/slurm), the shards (OUT/shards/K) and the
-    /// merged run (OUT/merged) [default: runs/<scene name>-slurm]; on a
-    /// filesystem every node sees.
+    /// merged run (OUT/merged) [default: runs/<scene name>-slurm]; for a
+    /// report or calibration its output folder (see --report,
+    /// --calibrate). On a filesystem every node sees.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// The hardsoft binary the jobs run [default: this one]; the variable
@@ -424,6 +445,8 @@ struct SlurmArgs {
     /// Also run submit.sh (sbatch must be on PATH) and print the job ids.
     #[arg(long)]
     submit: bool,
+    #[command(flatten)]
+    sets: Sets,
 }
 
 /// `--set KEY=VALUE`, repeatable.
@@ -652,13 +675,12 @@ fn real_main() -> anyhow::Result<bool> {
         }
         Command::Bench(args) => bench_command(args),
         Command::Calibrate { scene, out, force, quiet, shard, strict, sets } => {
-            let spec = scene.clone();
-            let (name, scene) = scenes::load_with(&scene, &sets.set)?;
-            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("calibrate-{name}")));
             if let Some(shard) = shard {
-                println!("{}", calibrate::calibrate_share(&spec, &name, &scene, &out, shard, !quiet)?);
+                println!("{}", calibrate::calibrate_share(&scene, &sets.set, out.as_deref(), shard, !quiet)?);
                 return Ok(true);
             }
+            let (name, scene) = scenes::load_with(&scene, &sets.set)?;
+            let out = out.unwrap_or_else(|| calibrate::default_out(&name));
             let points = calibrate::calibrate(&name, &scene, &out, force, !quiet)?;
             print!("{}", calibrate::describe(&points));
             println!("wrote {}", out.join("calibration.csv").display());
@@ -812,8 +834,16 @@ fn slurm_command(args: SlurmArgs) -> anyhow::Result<bool> {
         cpus: args.cpus,
         hardsoft,
         max_requeues: args.max_requeues,
+        sets: args.sets.set,
+        quick: args.quick,
     };
-    let (job, scripts) = slurm::prepare(&args.scene, args.out.as_deref(), &opts).map_err(hardsoft_series::bad_input)?;
+    let kind = match (args.report, args.calibrate) {
+        (true, _) => slurm::Kind::Report,
+        (_, true) => slurm::Kind::Calibrate,
+        _ => slurm::Kind::Run,
+    };
+    let (job, scripts) =
+        slurm::prepare(&args.scene, args.out.as_deref(), kind, &opts).map_err(hardsoft_series::bad_input)?;
     println!(
         "wrote {}, {} and {} ({} shards of {} tasks); submit with: bash {}",
         scripts.shards.display(),
@@ -825,7 +855,8 @@ fn slurm_command(args: SlurmArgs) -> anyhow::Result<bool> {
     );
     if args.submit {
         let (array, merge, _) = slurm::submit(&scripts)?;
-        println!("submitted: shards job array {array}, merge job {merge} (into {})", job.out.join("merged").display());
+        let into = if job.share.is_some() { job.out.clone() } else { job.out.join("merged") };
+        println!("submitted: shards job array {array}, merge job {merge} (into {})", into.display());
     }
     Ok(true)
 }

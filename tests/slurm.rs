@@ -182,11 +182,13 @@ fn gas(tau: f64, md_tau_c0: f64) -> String {
 
 /// `hardsoft slurm … --submit` into `out`: the array's and the merge's ids.
 fn submit(cluster: &Cluster, dir: &Path, scene: &str, out: &str) -> (String, String) {
-    let o = hardsoft_with(
-        dir,
-        &["slurm", scene, "--shards", "4", "--time", "00:10:00", "--out", out, "--submit"],
-        &[("SLURM_CONF", cluster.conf.display().to_string())],
-    );
+    submit_with(cluster, dir, &[scene], out)
+}
+
+/// [`submit`] with more words after `slurm` (`--calibrate`, `--quick`, …).
+fn submit_with(cluster: &Cluster, dir: &Path, words: &[&str], out: &str) -> (String, String) {
+    let args = [&["slurm"], words, &["--shards", "4", "--time", "00:10:00", "--out", out, "--submit"]].concat();
+    let o = hardsoft_with(dir, &args, &[("SLURM_CONF", cluster.conf.display().to_string())]);
     assert!(o.status.success(), "hardsoft slurm --submit: {}{}", text(&o), cluster.logs());
     let said = text(&o);
     let id = |after: &str| {
@@ -201,10 +203,15 @@ fn submit(cluster: &Cluster, dir: &Path, scene: &str, out: &str) -> (String, Str
 
 /// Waits for the merge job to end and its folder to be written.
 fn wait_for_merge(cluster: &Cluster, merge: &str, out: &Path, limit: Duration) {
+    wait_for(cluster, merge, out, "merged/summary.json", limit);
+}
+
+/// Waits for the merge job to end and `out/file` to be written.
+fn wait_for(cluster: &Cluster, merge: &str, out: &Path, file: &str, limit: Duration) {
     let t = Instant::now();
     loop {
         let job = cluster.job(merge);
-        if job.contains("JobState=COMPLETED") && out.join("merged/summary.json").exists() {
+        if job.contains("JobState=COMPLETED") && out.join(file).exists() {
             return;
         }
         let logs = || {
@@ -308,6 +315,79 @@ fn slurm_array_merges_to_the_single_run_and_a_stopped_shard_resumes() {
     );
     assert!(said.contains("resuming shard 1/4 from its checkpoint"), "{said}");
     assert_same_folders(&d.join("long-single"), &d.join("long/merged"), "with a resumed shard", NOT_COMPARED);
+
+    calibration_and_composite(&cluster, d);
+}
+
+/// A small calibration: 3D, N = 200, 4 replicas, two MD contact times,
+/// four α: one MD run (8 tasks) and two ED runs (16 tasks each).
+fn calibration_scene() -> String {
+    let rest = "replicas = 4\nengines = [\"ed\", \"md\"]\n[init]\nthermalize_collisions = 20\n[stop]\ntau = 1.0\n\
+                [md]\ntau_c0 = [0.1, 0.3]\nsteps_per_contact = 20\n[output]\nsamples = 20\n[calibrate]\n\
+                alpha = [0.1, 0.3, 0.5, 1.0]\n";
+    common::scene(3, 200, 0.25, 0.9, 5, rest)
+}
+
+/// A calibration (with a `--set`) and the quick composite report `fig1` as
+/// 4-task arrays plus their merge jobs: the fit and the runs are those of
+/// the command run in one process; the merge job run again changes nothing.
+fn calibration_and_composite(cluster: &Cluster, d: &Path) {
+    std::fs::write(d.join("cal.toml"), calibration_scene()).unwrap();
+    let set = ["--set", "md.steps_per_contact=25"];
+    // Both arrays at once (the cluster is idle between jobs otherwise),
+    // and the direct commands while they run.
+    let (_, cal_merge) = submit_with(cluster, d, &[&["cal.toml", "--calibrate"], &set[..]].concat(), "cal");
+    let (_, fig1_merge) = submit_with(cluster, d, &["fig1", "--quick"], "fig1");
+    let direct =
+        hardsoft_with(d, &[&["calibrate", "cal.toml", "--out", "cal-direct", "--quiet"], &set[..]].concat(), &[]);
+    assert!(direct.status.success(), "{}", text(&direct));
+    let direct = hardsoft_with(d, &["report", "fig1", "--quick", "--out", "fig1-direct", "--quiet"], &[]);
+    assert!(direct.status.success(), "{}", text(&direct));
+    wait_for(cluster, &cal_merge, &d.join("cal"), "calibration.json", Duration::from_secs(120));
+    for f in ["calibration.csv", "calibration.json"] {
+        let (a, b) =
+            (std::fs::read(d.join("cal-direct").join(f)).unwrap(), std::fs::read(d.join("cal").join(f)).unwrap());
+        assert!(a == b, "{f} of the array differs from the direct calibration's");
+    }
+    let merge_script = std::fs::read_to_string(d.join("cal/slurm/merge.sbatch")).unwrap();
+    let runs = ["md", "ed-tau_c0-0.1", "ed-tau_c0-0.3"];
+    for run in runs {
+        let (a, b) = (d.join("cal-direct/nu0.25-r0.9").join(run), d.join("cal/nu0.25-r0.9").join(run));
+        let bytes = assert_same_folders(&a, &b, run, NOT_COMPARED);
+        assert!(bytes >= 4, "{run}: only {bytes} files compared byte for byte");
+        assert!(merge_script.contains(&format!("merge_run {} ", b.canonicalize().unwrap().display())), "{run}");
+    }
+    assert_eq!(merge_script.matches("\nmerge_run ").count(), runs.len(), "{merge_script}");
+    // The merge job again (as a requeue or a user would): every run is
+    // left alone and the fit is the same.
+    let again = d.join("cal/slurm/merge.sbatch");
+    let o = cluster.cmd("sbatch").args(["--wait", "--parsable"]).arg(&again).output().unwrap();
+    assert!(o.status.success(), "merge.sbatch again: {}", text(&o));
+    let log = std::fs::read_to_string(d.join("cal/slurm/logs/merge.out")).unwrap();
+    assert_eq!(log.matches("holds a finished run: left alone").count(), runs.len(), "{log}");
+    let csv = std::fs::read(d.join("cal/calibration.csv")).unwrap();
+    assert!(csv == std::fs::read(d.join("cal-direct/calibration.csv")).unwrap(), "the second fit differs");
+
+    // fig1 --quick: five runs (one with two replicas), six tasks.
+    wait_for(cluster, &fig1_merge, &d.join("fig1"), "report.md", Duration::from_secs(120));
+    for run in report_runs("fig1") {
+        let (a, b) = (d.join("fig1-direct/runs").join(run), d.join("fig1/runs").join(run));
+        assert_same_folders(&a, &b, run, NOT_COMPARED);
+    }
+    // The page rendered from the merged runs has the direct page's sections.
+    let headings = |dir: &str| -> Vec<String> {
+        let page = std::fs::read_to_string(d.join(dir).join("report.md")).unwrap();
+        page.lines().filter(|l| l.starts_with("## ")).map(String::from).collect()
+    };
+    assert_eq!(headings("fig1-direct"), headings("fig1"));
+}
+
+/// The runs of a composite report.
+fn report_runs(name: &str) -> Vec<&'static str> {
+    match name {
+        "fig1" => vec!["fig1-r0.99", "fig1-r0.95", "fig1-r0.9", "fig1-r0.8", "fig1-saturation"],
+        _ => unreachable!(),
+    }
 }
 
 /// Without a Slurm: `slurm --help` documents every option; the scripts
@@ -327,8 +407,9 @@ fn the_scripts_carry_the_options_and_name_no_host() {
         assert!(help.contains(opt), "`slurm --help` does not document {opt}:\n{help}");
     }
     std::fs::write(d.join("gas.toml"), gas(1.0, 0.05)).unwrap();
-    let o = hardsoft_with(d, &["slurm", "fig2", "--shards", "2"], &[]);
-    assert!(!o.status.success() && text(&o).contains("fig2-left, fig2-right"), "{}", text(&o));
+    for opt in ["--report", "--calibrate", "--quick", "--set <KEY=VALUE>"] {
+        assert!(help.contains(opt), "`slurm --help` does not document {opt}:\n{help}");
+    }
     let o = hardsoft_with(d, &["slurm", "gas.toml", "--shards", "17", "--out", "too-many"], &[]);
     assert!(!o.status.success() && text(&o).contains("the scene has 16 tasks"), "{}", text(&o));
     assert!(!d.join("too-many").exists(), "a refused slurm command left a folder");
@@ -366,4 +447,61 @@ fn the_scripts_carry_the_options_and_name_no_host() {
     assert!(submit.contains("--dependency=afterok:\"$array\"") && submit.contains("--parsable"), "{submit}");
     let merge = std::fs::read_to_string(slurm.join("merge.sbatch")).unwrap();
     assert!(merge.contains("merge \"$OUT/merged\""), "{merge}");
+
+    // A calibration and a composite: bad input refused before any folder.
+    std::fs::write(d.join("cal.toml"), calibration_scene()).unwrap();
+    for (args, says) in [
+        (&["cal.toml", "--calibrate", "--shards", "41"][..], "have 40 tasks in all; M can be 1 to 40"),
+        (&["cal.toml", "--calibrate", "--shards", "4", "--set", "md.steps_per_contact=-1"], "steps_per_contact"),
+        (&["cal.toml", "--calibrate", "--shards", "4", "--quick"], "--quick is an option of a report"),
+        (&["gas.toml", "--shards", "4", "--quick"], "--quick is an option of a report"),
+        (&["fig1", "--quick", "--shards", "7"], "have 6 tasks in all; M can be 1 to 6"),
+    ] {
+        let o = hardsoft_with(d, &[&["slurm"], args, &["--out", "refused"]].concat(), &[]);
+        assert!(!o.status.success() && text(&o).contains(says), "{args:?}: {}", text(&o));
+        assert!(!d.join("refused").exists(), "{args:?} left a folder");
+    }
+    // The merge script names exactly the folders `--shard` fills and the
+    // merge commands it prints, and every command line keeps --quick and --set.
+    let out = d.canonicalize().unwrap().join("f1");
+    let o = hardsoft_with(
+        d,
+        &["slurm", "fig1", "--quick", "--set", "seed=3", "--shards", "4", "--out", &out.display().to_string()],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = hardsoft_with(
+        d,
+        &[
+            "report",
+            "fig1",
+            "--quick",
+            "--set",
+            "seed=3",
+            "--out",
+            &out.display().to_string(),
+            "--shard",
+            "1/4",
+            "--quiet",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let said = text(&o);
+    let printed: Vec<&str> = said.lines().filter_map(|l| l.trim().strip_prefix("hardsoft merge ")).collect();
+    let merge = std::fs::read_to_string(out.join("slurm/merge.sbatch")).unwrap();
+    let scripted: Vec<&str> = merge.lines().filter_map(|l| l.strip_prefix("merge_run ")).collect();
+    assert_eq!(printed, scripted);
+    assert_eq!(scripted.len(), 5, "{merge}");
+    let then = format!("hardsoft report fig1 --out {} --quick --set seed=3", out.display());
+    assert!(said.contains(&then), "{said}");
+    assert!(merge.contains(&format!("\"$HARDSOFT\" {} --quiet", then.trim_start_matches("hardsoft "))), "{merge}");
+    let shards = std::fs::read_to_string(out.join("slurm/shards.sbatch")).unwrap();
+    assert!(
+        shards.contains(&format!("\"$HARDSOFT\" {} --shard \"$K/$M\"", then.trim_start_matches("hardsoft "))),
+        "{shards}"
+    );
+    for f in ["shards.sbatch", "merge.sbatch", "submit.sh"] {
+        run(Command::new("bash").arg("-n").arg(out.join("slurm").join(f)));
+    }
 }

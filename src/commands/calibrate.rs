@@ -2,7 +2,7 @@
 //! point and hands the folders to the calibration analysis
 //! ([`hardsoft_checks::calibration`]).
 
-use crate::commands::shards::{run_share, Planned};
+use crate::commands::shards::{run_share, Planned, SharePlan};
 use anyhow::Context;
 pub use hardsoft_checks::calibration::describe;
 use hardsoft_checks::calibration::{self, CalibrationRecord, Point, PointRecord, COLUMNS};
@@ -73,28 +73,41 @@ fn point_runs(name: &str, scene: &Scene, cal: &Calibrate, dir: &Path) -> PointRu
     PointRuns { md: Planned { name: name.to_string(), scene: md_scene, dir: md_dir }, eds }
 }
 
+/// The default output folder of the calibration of the scene `name`.
+pub fn default_out(name: &str) -> PathBuf {
+    PathBuf::from("runs").join(format!("calibrate-{name}"))
+}
+
+/// The runs of `hardsoft calibrate SPEC` (per point the MD sweep and the
+/// ED `α` grids) into `out` [default: [`default_out`]], with `--set`
+/// `sets`: the one plan of both `--shard K/M` and `hardsoft slurm`.
+/// Creates nothing.
+pub fn share_plan(spec: &str, sets: &[String], out: Option<&Path>) -> anyhow::Result<SharePlan> {
+    let (name, scene) = hardsoft_reference::scenes::load_with(spec, sets)?;
+    let out = out.map_or_else(|| default_out(&name), Path::to_path_buf);
+    let cal = settings(&scene)?;
+    let mut runs = Vec::new();
+    for p in grid(&scene, &cal) {
+        let (sub, dir) = point(&scene, p, &out);
+        let point = point_runs(&name, &sub, &cal, &dir);
+        runs.push(point.md);
+        runs.extend(point.eds.into_iter().map(|(ed, _, _)| ed));
+    }
+    let args = sets.iter().flat_map(|s| ["--set".to_string(), s.clone()]).collect();
+    Ok(SharePlan { command: "calibrate", spec: spec.to_string(), out, runs, args })
+}
+
 /// `hardsoft calibrate SPEC --shard K/M`: shard K/M of every run of the
 /// calibration, dealt by cost over all of them, into `OUT/shards/K/`;
 /// returns the merge commands and the command that then only fits.
 pub fn calibrate_share(
     spec: &str,
-    name: &str,
-    scene: &Scene,
-    out: &Path,
+    sets: &[String],
+    out: Option<&Path>,
     shard: Shard,
     progress: bool,
 ) -> anyhow::Result<String> {
-    let cal = settings(scene)?;
-    let mut runs = Vec::new();
-    for p in grid(scene, &cal) {
-        let (sub, dir) = point(scene, p, out);
-        let point = point_runs(name, &sub, &cal, &dir);
-        runs.push(point.md);
-        runs.extend(point.eds.into_iter().map(|(ed, _, _)| ed));
-    }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let then = format!("hardsoft calibrate {spec} --out {}", out.display());
-    run_share(out, &runs, shard, progress, false, &then)
+    run_share(&share_plan(spec, sets, out)?, shard, progress, false)
 }
 
 /// `hardsoft calibrate`: runs and fits every point, writes

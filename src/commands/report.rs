@@ -2,7 +2,7 @@
 //! needs and is missing (scene runs, work-precision runs), then hands the
 //! folders to the renderer ([`hardsoft_reports::render`]).
 
-use crate::commands::shards::{run_share, Planned};
+use crate::commands::shards::{run_share, Planned, SharePlan};
 use anyhow::Context;
 use hardsoft_core::scene::EngineKind;
 use hardsoft_core::Scene;
@@ -161,11 +161,11 @@ fn wants_work_precision(input: &Input, scene: &Scene, opts: &ReportOptions) -> b
     }
 }
 
-/// `hardsoft report SPEC --shard K/M`: runs shard K/M of every run the
-/// report needs (its scenes' and their work-precision runs), dealt by
-/// cost over all of them, into `OUT/shards/K/`; returns the merge
-/// commands to run once every shard is done, and the report's command.
-pub fn report_share(spec: &str, opts: &ReportOptions, shard: Shard) -> anyhow::Result<String> {
+/// The runs `hardsoft report SPEC` needs (its scenes' and their
+/// work-precision runs) and the options every command line made from
+/// them carries: the one plan of both `--shard K/M` and `hardsoft slurm`.
+/// Creates nothing.
+pub fn share_plan(spec: &str, opts: &ReportOptions) -> anyhow::Result<SharePlan> {
     let t = target(spec, opts)?;
     let mut runs = Vec::new();
     for input in &t.inputs {
@@ -189,15 +189,29 @@ pub fn report_share(spec: &str, opts: &ReportOptions, shard: Shard) -> anyhow::R
     if runs.is_empty() {
         return Err(hardsoft_series::refuse(format_args!("{}: this report runs nothing, so it has no shards", t.spec)));
     }
-    let mut then = format!("hardsoft report {} --out {}", t.spec, t.out.display());
+    let mut args = Vec::new();
     if opts.quick {
-        then.push_str(" --quick");
+        args.push("--quick".to_string());
     }
     if let Some(b) = opts.work_precision {
-        then.push_str(&format!(" --work-precision {b}"));
+        args.extend(["--work-precision".to_string(), b.to_string()]);
     }
-    std::fs::create_dir_all(&t.out).with_context(|| format!("cannot create {}", t.out.display()))?;
-    run_share(&t.out, &runs, shard, opts.progress, opts.rerun_references, &then)
+    if opts.rerun_references {
+        args.push("--rerun-references".to_string());
+    }
+    for set in &opts.sets {
+        args.extend(["--set".to_string(), set.clone()]);
+    }
+    Ok(SharePlan { command: "report", spec: t.spec, out: t.out, runs, args })
+}
+
+/// `hardsoft report SPEC --shard K/M`: runs shard K/M of every run the
+/// report needs, dealt by cost over all of them, into `OUT/shards/K/`;
+/// returns the merge commands to run once every shard is done, and the
+/// report's command.
+pub fn report_share(spec: &str, opts: &ReportOptions, shard: Shard) -> anyhow::Result<String> {
+    let plan = share_plan(spec, opts)?;
+    run_share(&plan, shard, opts.progress, opts.rerun_references)
 }
 
 /// `hardsoft report SPEC`: a built-in or composite name, a scene file, or a

@@ -10,7 +10,7 @@ use anyhow::Context;
 use hardsoft_core::Scene;
 use hardsoft_reports::data::finished_run_of;
 use hardsoft_runner::run::{self, RunOptions};
-use hardsoft_runner::shard::{deal, Deal, Shard};
+use hardsoft_runner::shard::{deal, Deal, PlannedTask, Shard};
 use hardsoft_series::shard::{read_shard, SHARD_FILE};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -29,22 +29,91 @@ pub fn shard_dir(out: &Path, k: usize, dir: &Path) -> PathBuf {
     out.join("shards").join(k.to_string()).join(dir.strip_prefix(out).unwrap_or(dir))
 }
 
-/// Runs shard `shard` of the runs `runs` of a command whose output folder
-/// is `out`; runs already finished (merged) are left alone. Returns what
-/// to print: the merge commands, one per run, and `then` (the command
-/// that renders or fits once they are merged).
-pub fn run_share(
-    out: &Path,
-    runs: &[Planned],
-    shard: Shard,
-    progress: bool,
-    rerun_references: bool,
-    then: &str,
-) -> anyhow::Result<String> {
-    let scenes: Vec<&Scene> = runs.iter().map(|r| &r.scene).collect();
+/// A command made of several runs, planned once for both `--shard K/M`
+/// (which runs a share of it) and `hardsoft slurm` (whose merge script
+/// lists the folders the shards fill): the two can never disagree.
+#[derive(Clone, Debug)]
+pub struct SharePlan {
+    /// `report` or `calibrate`.
+    pub command: &'static str,
+    /// The scene or composite as the command line names it.
+    pub spec: String,
+    /// The command's output folder.
+    pub out: PathBuf,
+    /// Its runs, in the order they are dealt.
+    pub runs: Vec<Planned>,
+    /// The options that change what it computes (`--quick`, `--set`, …),
+    /// passed on to every command line made from the plan.
+    pub args: Vec<String>,
+}
+
+/// One run's merge: its folder and the shard folders that hold its tasks.
+#[derive(Clone, Debug)]
+pub struct Merge {
+    pub dir: PathBuf,
+    pub shards: Vec<PathBuf>,
+}
+
+impl SharePlan {
+    /// The tasks of all runs together.
+    pub fn tasks(&self) -> usize {
+        self.runs.iter().map(|r| hardsoft_runner::shard::tasks(&r.scene).len()).sum()
+    }
+
+    /// The deal into `m` shards (the one every shard process computes).
+    pub fn deal(&self, m: usize) -> anyhow::Result<Vec<Vec<Vec<PlannedTask>>>> {
+        let scenes: Vec<&Scene> = self.runs.iter().map(|r| &r.scene).collect();
+        deal(&scenes, m)
+    }
+
+    /// Each run's merge for `m` shards.
+    pub fn merges(&self, m: usize) -> anyhow::Result<Vec<Merge>> {
+        let dealt = self.deal(m)?;
+        Ok(self
+            .runs
+            .iter()
+            .enumerate()
+            .map(|(i, r)| Merge {
+                dir: r.dir.clone(),
+                shards: Deal::of(&dealt, i, 1).holders.iter().map(|&k| shard_dir(&self.out, k, &r.dir)).collect(),
+            })
+            .collect())
+    }
+
+    /// The command's words after `hardsoft`, without `--shard`.
+    pub fn argv(&self) -> Vec<String> {
+        let mut v = vec![self.command.to_string(), self.spec.clone(), "--out".into(), self.out.display().to_string()];
+        v.extend(self.args.iter().cloned());
+        v
+    }
+
+    /// The command without `--shard`, for `sh`.
+    pub fn then(&self) -> String {
+        let words: Vec<String> = self.argv().iter().map(|w| quote(w)).collect();
+        format!("hardsoft {}", words.join(" "))
+    }
+}
+
+/// A word for `sh`, single-quoted unless plain.
+pub fn quote(s: &str) -> String {
+    if !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "-_./=:+,@%".contains(c)) {
+        s.to_string()
+    } else {
+        format!("'{}'", s.replace('\'', "'\\''"))
+    }
+}
+
+/// Runs shard `shard` of the plan's runs into `OUT/shards/K/`; runs
+/// already finished (merged) are left alone, a shard folder with a
+/// checkpoint is resumed, a finished one skipped. Returns what to print:
+/// the merge commands, one per run, and the command that renders or fits
+/// once they are merged.
+pub fn run_share(plan: &SharePlan, shard: Shard, progress: bool, rerun_references: bool) -> anyhow::Result<String> {
+    let (out, runs) = (&plan.out, &plan.runs);
     // The deal depends on the scenes alone, never on what is done, so
     // every shard process computes the same one.
-    let dealt = deal(&scenes, shard.m)?;
+    let dealt = plan.deal(shard.m)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     runs.par_iter().enumerate().try_for_each(|(i, r)| -> anyhow::Result<()> {
         let part = Deal::of(&dealt, i, shard.k);
         if part.tasks.is_empty() || finished_run_of(&r.dir, &r.scene) {
@@ -75,16 +144,15 @@ pub fn run_share(
         out.join("shards").join(shard.k.to_string()).display(),
         shard.m
     );
-    for (i, r) in runs.iter().enumerate() {
+    for (r, m) in runs.iter().zip(plan.merges(shard.m)?) {
         if finished_run_of(&r.dir, &r.scene) {
             s.push_str(&format!("\n  ({} is finished already)", r.dir.display()));
             continue;
         }
-        let holders = Deal::of(&dealt, i, shard.k).holders;
-        let dirs: Vec<String> = holders.iter().map(|&k| shard_dir(out, k, &r.dir).display().to_string()).collect();
-        s.push_str(&format!("\n  hardsoft merge {} {}", r.dir.display(), dirs.join(" ")));
+        let dirs: Vec<String> = m.shards.iter().map(|d| quote(&d.display().to_string())).collect();
+        s.push_str(&format!("\n  hardsoft merge {} {}", quote(&m.dir.display().to_string()), dirs.join(" ")));
     }
-    s.push_str(&format!("\n  {then}"));
+    s.push_str(&format!("\n  {}", plan.then()));
     Ok(s)
 }
 

@@ -2,20 +2,34 @@
 //! array and merge them when every task has finished, with preemption
 //! handled by checkpoint, requeue and resume.
 //!
-//! Layout below `OUT`:
+//! Layout below `OUT` for one scene (`hardsoft slurm SCENE`):
 //!
 //! ```text
 //! OUT/slurm/shards.sbatch   the job array: task K runs shard K/M into OUT/shards/K/
 //! OUT/slurm/merge.sbatch    `hardsoft merge OUT/merged OUT/shards/1 … OUT/shards/M`
 //! OUT/slurm/submit.sh       submits the array, then the merge with afterok on it
-//! OUT/slurm/<scene>.toml    the resolved scene (when it came from a file)
+//! OUT/slurm/<scene>.toml    the resolved scene (when it came from a file or --set)
 //! OUT/slurm/logs/           the jobs' output
 //! ```
+//!
+//! For a report made of several runs (`hardsoft slurm fig1|fig2|fig4`, or
+//! `--report SCENE`) or a calibration (`--calibrate SCENE`), `OUT` is the
+//! command's own output folder: array task K runs `hardsoft report|calibrate
+//! … --shard K/M --out OUT` (the same command on a restart: it resumes a
+//! checkpointed shard and skips the finished parts), which writes into
+//! `OUT/shards/K/<the run's folder under OUT>`; the merge job runs `hardsoft
+//! merge` of each run into its folder under `OUT` (a run merged already is
+//! left alone), then the command without `--shard`, which only renders or
+//! fits. The folders come from the same plan as `--shard`'s
+//! ([`crate::commands::shards::SharePlan`]), so the merge script names
+//! exactly the folders the shards fill. `--quick` and `--set` are passed on
+//! to every command line.
 //!
 //! The scripts name every path absolutely and no host: they run unchanged
 //! on any cluster whose nodes share the filesystem holding `OUT`, the scene
 //! and the binary.
 
+use crate::commands::shards::{quote, Merge, SharePlan};
 use anyhow::{bail, Context};
 use hardsoft_reference::scenes;
 use hardsoft_series::write_atomic;
@@ -50,6 +64,21 @@ pub struct SlurmOptions {
     pub hardsoft: PathBuf,
     /// Requeues of one task after a checkpointed stop, at most.
     pub max_requeues: u32,
+    /// `--set KEY=VALUE` overrides of the scene's keys.
+    pub sets: Vec<String>,
+    /// `--quick` (of a report).
+    pub quick: bool,
+}
+
+/// What the array runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// One scene's run (`hardsoft run SCENE --shard K/M`).
+    Run,
+    /// `hardsoft report SCENE|COMPOSITE --shard K/M`.
+    Report,
+    /// `hardsoft calibrate SCENE --shard K/M`.
+    Calibrate,
 }
 
 /// What the scripts run: the scene as the task's command line names it.
@@ -60,6 +89,9 @@ pub struct Job {
     pub scene_arg: String,
     /// `OUT`, absolute.
     pub out: PathBuf,
+    /// For a report or calibration: its plan (command line, runs,
+    /// folders), with `out` and the scene absolute.
+    pub share: Option<SharePlan>,
 }
 
 /// What [`write_scripts`] wrote.
@@ -95,30 +127,11 @@ pub fn check_time(t: &str) -> anyhow::Result<u64> {
     Ok(total)
 }
 
-/// Resolves SCENE, checks the options and writes the three scripts into
-/// `out/slurm/`.
-pub fn prepare(spec: &str, out: Option<&Path>, opts: &SlurmOptions) -> anyhow::Result<(Job, Scripts)> {
-    let composite = super::report::ALIASES.iter().find(|(a, _)| *a == spec).map_or(spec, |(_, n)| *n);
-    if let Some((name, parts)) = super::report::COMPOSITES.iter().find(|(n, _)| *n == composite) {
-        // The report's underlying runs are shardable one by one; the
-        // report then reuses finished runs found under its `runs/`.
-        bail!(
-            "`{spec}` is a report of several runs ({}); hardsoft slurm takes one scene: write the scripts of \
-             each with `hardsoft slurm <scene> --shards M --out DIR/<scene>`, move each DIR/<scene>/merged to \
-             reports/{name}/runs/<scene>; `hardsoft report {name}` takes a finished run of the same resolved \
-             scene found there instead of running it",
-            parts.join(", ")
-        );
-    }
-    let (name, scene) = scenes::load(spec)?;
+/// The options every kind of job shares, checked.
+fn check_options(opts: &SlurmOptions) -> anyhow::Result<()> {
     if opts.shards == 0 {
         bail!("--shards = 0: give at least one shard");
     }
-    // The split every shard will compute: refused here, before any job is
-    // queued, when M exceeds the scene's tasks.
-    hardsoft_runner::shard::partition(&scene, opts.shards)
-        .map_err(|e| anyhow::anyhow!("--shards {}: {e}", opts.shards))?;
-    let tasks = hardsoft_runner::shard::tasks(&scene).len();
     if opts.cpus == 0 {
         bail!("--cpus = 0: give at least one CPU per task");
     }
@@ -130,12 +143,91 @@ pub fn prepare(spec: &str, out: Option<&Path>, opts: &SlurmOptions) -> anyhow::R
             bail!("--partition = `{p}`: a partition name has no spaces or quotes");
         }
     }
+    Ok(())
+}
+
+/// A composite report's name (aliases resolved), if `spec` is one.
+pub fn composite(spec: &str) -> Option<&'static str> {
+    let name = super::report::ALIASES.iter().find(|(a, _)| *a == spec).map_or(spec, |(_, n)| *n);
+    super::report::COMPOSITES.iter().find(|(n, _)| *n == name).map(|(n, _)| *n)
+}
+
+/// Resolves SCENE, checks the options and writes the three scripts into
+/// `out/slurm/`; `kind` is [`Kind::Report`] for a composite whatever is
+/// asked. Every refusal comes before anything is created.
+pub fn prepare(spec: &str, out: Option<&Path>, kind: Kind, opts: &SlurmOptions) -> anyhow::Result<(Job, Scripts)> {
+    let kind = if composite(spec).is_some() { Kind::Report } else { kind };
+    check_options(opts)?;
+    if kind == Kind::Run {
+        return prepare_run(spec, out, opts);
+    }
+    if opts.quick && kind != Kind::Report {
+        bail!("--quick is an option of a report: give --report (or a composite such as fig1)");
+    }
+    // A scene file is read from its absolute path (the copy beside the
+    // scripts, below).
+    let file = Path::new(spec).is_file();
+    let abs_spec = if file { std::path::absolute(spec)?.display().to_string() } else { spec.to_string() };
+    let plan_of = |out: Option<&Path>| match kind {
+        Kind::Calibrate => super::calibrate::share_plan(&abs_spec, &opts.sets, out),
+        _ => super::report::share_plan(
+            &abs_spec,
+            &super::report::ReportOptions {
+                out: out.map(Path::to_path_buf),
+                quick: opts.quick,
+                sets: opts.sets.clone(),
+                ..Default::default()
+            },
+        ),
+    };
+    // The command's own checks and default folder, then the same plan with
+    // that folder absolute (the scripts run from anywhere).
+    let out = std::path::absolute(plan_of(out)?.out)?;
+    let mut plan = plan_of(Some(&out))?;
+    let tasks = plan.tasks();
+    if opts.shards > tasks {
+        bail!(
+            "--shards {}: the {} runs of `{spec}` have {tasks} tasks in all; M can be 1 to {tasks}",
+            opts.shards,
+            plan.runs.len()
+        );
+    }
+    plan.deal(opts.shards).map_err(|e| anyhow::anyhow!("--shards {}: {e}", opts.shards))?;
+    let dir = out.join("slurm");
+    std::fs::create_dir_all(dir.join("logs"))
+        .with_context(|| format!("cannot create {}", dir.join("logs").display()))?;
+    let name = composite(spec).map_or_else(|| plan.runs[plan.runs.len() - 1].name.clone(), str::to_string);
+    if file {
+        // The scene file beside the scripts, as it is (same name, so the
+        // same runs; --set is applied by every command as given): a later
+        // edit of the user's file cannot change what the shards compute.
+        let copy = dir.join(Path::new(spec).file_name().context("the scene file's name")?);
+        let text = std::fs::read(spec).with_context(|| format!("cannot read {spec}"))?;
+        write_atomic(&copy, &text)?;
+        plan.spec = copy.display().to_string();
+    }
+    let job = Job { name, scene_arg: plan.spec.clone(), out, share: Some(plan) };
+    let scripts = write_scripts(&job, opts, tasks)?;
+    Ok((job, scripts))
+}
+
+/// [`prepare`] of one scene's run.
+fn prepare_run(spec: &str, out: Option<&Path>, opts: &SlurmOptions) -> anyhow::Result<(Job, Scripts)> {
+    if opts.quick {
+        bail!("--quick is an option of a report: give --report to shard `hardsoft report {spec} --quick`");
+    }
+    let (name, scene) = scenes::load_with(spec, &opts.sets)?;
+    // The split every shard will compute: refused here, before any job is
+    // queued, when M exceeds the scene's tasks.
+    hardsoft_runner::shard::partition(&scene, opts.shards)
+        .map_err(|e| anyhow::anyhow!("--shards {}: {e}", opts.shards))?;
+    let tasks = hardsoft_runner::shard::tasks(&scene).len();
     let out = out.map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("runs").join(format!("{name}-slurm")));
     std::fs::create_dir_all(out.join("slurm").join("logs"))
         .with_context(|| format!("cannot create {}", out.join("slurm/logs").display()))?;
     let out = std::fs::canonicalize(&out).with_context(|| format!("cannot resolve {}", out.display()))?;
     let dir = out.join("slurm");
-    let scene_arg = if Path::new(spec).is_file() {
+    let scene_arg = if Path::new(spec).is_file() || !opts.sets.is_empty() {
         // The resolved scene beside the scripts: a later edit of the
         // user's file cannot change what the shards of this run compute.
         let file = dir.join(format!("{name}.toml"));
@@ -144,7 +236,7 @@ pub fn prepare(spec: &str, out: Option<&Path>, opts: &SlurmOptions) -> anyhow::R
     } else {
         name.clone()
     };
-    let job = Job { name, scene_arg, out };
+    let job = Job { name, scene_arg, out, share: None };
     let scripts = write_scripts(&job, opts, tasks)?;
     Ok((job, scripts))
 }
@@ -160,8 +252,20 @@ pub fn write_scripts(job: &Job, opts: &SlurmOptions, tasks: usize) -> anyhow::Re
         tasks,
     };
     for (path, text) in [
-        (&s.shards, shards_script(job, opts)),
-        (&s.merge, merge_script(job, opts)),
+        (
+            &s.shards,
+            match &job.share {
+                Some(plan) => share_shards_script(job, plan, opts),
+                None => shards_script(job, opts),
+            },
+        ),
+        (
+            &s.merge,
+            match &job.share {
+                Some(plan) => share_merge_script(job, plan, &plan.merges(opts.shards)?, opts),
+                None => merge_script(job, opts),
+            },
+        ),
         (&s.submit, submit_script(job, opts, &s)),
     ] {
         write_atomic(path, text.as_bytes())?;
@@ -178,11 +282,7 @@ fn make_executable(p: &Path) -> anyhow::Result<()> {
 
 /// A word for `sh`, single-quoted unless plain.
 fn q(s: &str) -> String {
-    if !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "-_./=:+,@%".contains(c)) {
-        s.to_string()
-    } else {
-        format!("'{}'", s.replace('\'', "'\\''"))
-    }
+    quote(s)
 }
 
 fn written_by() -> String {
@@ -349,12 +449,178 @@ srun --ntasks=1 "$HARDSOFT" merge "$OUT/{MERGED_DIR}" "${{shards[@]}}""#,
     s
 }
 
+/// The words of `plan`'s command line after `hardsoft`, for `sh`.
+fn words(plan: &SharePlan) -> String {
+    plan.argv().iter().map(|w| q(w)).collect::<Vec<_>>().join(" ")
+}
+
+/// What `plan` (of `job`) makes, for the scripts' comments.
+fn what(job: &Job, plan: &SharePlan) -> String {
+    let noun = if plan.command == "calibrate" { "calibration" } else { "report" };
+    format!("the {noun} `{}` ({} runs)", job.name, plan.runs.len())
+}
+
+/// The array of a report or calibration: every task runs the command
+/// with `--shard K/M`, on a restart too (it resumes its checkpointed runs
+/// and skips its finished ones).
+fn share_shards_script(job: &Job, plan: &SharePlan, opts: &SlurmOptions) -> String {
+    let m = opts.shards;
+    let out = job.out.display().to_string();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "#!/bin/bash\n\
+         # {what} as {m} shards in a Slurm job array: the tasks of all its runs are\n\
+         # dealt together by estimated cost, and task K runs\n\
+         #   hardsoft {words} --shard K/{m}\n\
+         # which writes its part of each run into {out}/{SHARDS_DIR}/K/<the run's folder\n\
+         # under {out}>. {MERGE_SCRIPT} merges each run once every task has succeeded,\n\
+         # then {does} ({SUBMIT_SCRIPT} submits both).\n\
+         # {by}\n\
+         #\n\
+         # Shared filesystem: {out}, the scene and the hardsoft binary must be\n\
+         # at these absolute paths on every compute node (a cluster's home or project\n\
+         # filesystem). Nothing here names a host: the tasks run wherever Slurm puts them.\n\
+         #\n\
+         # Time limits and preemption: Slurm sends SIGTERM to the task's step {WARNING_S} s\n\
+         # before the time limit (--signal); hardsoft then writes the checkpoints of the\n\
+         # runs it is in into their shard folders and exits with status 143 (130 from\n\
+         # earlier builds), and this script requeues its own task (scontrol requeue), at\n\
+         # most HARDSOFT_MAX_REQUEUES times (default {max}). A task preempted or requeued\n\
+         # by the scheduler gets the same SIGTERM. On every start the task runs the same\n\
+         # command: it resumes each run of its share from its checkpoint, skips the runs\n\
+         # it has finished, and starts the others. The merge waits with afterok on the\n\
+         # whole array; a task that fails otherwise keeps it from running.",
+        what = what(job, plan),
+        words = words(plan),
+        does = if plan.command == "calibrate" { "fits" } else { "renders the report" },
+        by = written_by(),
+        max = opts.max_requeues,
+    );
+    let _ = writeln!(s, "#SBATCH --job-name=hardsoft-{}", job.name);
+    let _ = writeln!(s, "#SBATCH --array=1-{m}");
+    let _ = writeln!(s, "#SBATCH --ntasks=1");
+    let _ = writeln!(s, "#SBATCH --cpus-per-task={}", opts.cpus);
+    common_directives(&mut s, opts);
+    let _ = writeln!(s, "#SBATCH --signal=TERM@{WARNING_S}");
+    let _ = writeln!(s, "#SBATCH --requeue");
+    let _ = writeln!(s, "#SBATCH --open-mode=append");
+    let _ = writeln!(s, "#SBATCH --output={out}/slurm/logs/shard-%a.out");
+    let _ = writeln!(
+        s,
+        r#"
+set -u
+# The binary that wrote these scripts; HARDSOFT=/path/to/hardsoft overrides it.
+HARDSOFT="${{HARDSOFT:-{bin}}}"
+M={m}
+K="${{SLURM_ARRAY_TASK_ID:?submit this script with sbatch: it is a job array}}"
+MAX_REQUEUES="${{HARDSOFT_MAX_REQUEUES:-{max}}}"
+# The engines' threads: the CPUs Slurm gave the task.
+export RAYON_NUM_THREADS="${{SLURM_CPUS_PER_TASK:-{cpus}}}"
+
+echo "hardsoft shard $K/$M of job ${{SLURM_ARRAY_JOB_ID:-?}} on $(hostname), start $((${{SLURM_RESTART_COUNT:-0}} + 1)), $(date -u +%FT%TZ)"
+srun --ntasks=1 "$HARDSOFT" {words} --shard "$K/$M" --quiet
+status=$?
+case $status in
+  0)
+    exit 0
+    ;;
+  {stopped})
+    # Stopped by a signal after writing the checkpoints.
+    if [ "${{SLURM_RESTART_COUNT:-0}}" -ge "$MAX_REQUEUES" ]; then
+      echo "shard $K/$M stopped with its checkpoints after $MAX_REQUEUES requeues: not requeued again;" \
+        "continue it with: hardsoft {words} --shard $K/$M" >&2
+      exit "$status"
+    fi
+    echo "shard $K/$M stopped with its checkpoints (status $status): requeueing it"
+    scontrol requeue "${{SLURM_ARRAY_JOB_ID}}_${{SLURM_ARRAY_TASK_ID}}"
+    exit 0
+    ;;
+  *)
+    echo "shard $K/$M failed with status $status (see above); the merge will not run" >&2
+    exit "$status"
+    ;;
+esac"#,
+        bin = q(&opts.hardsoft.display().to_string()),
+        words = words(plan),
+        max = opts.max_requeues,
+        cpus = opts.cpus,
+        stopped = CHECKPOINTED_STATUSES.map(|c| c.to_string()).join("|"),
+    );
+    s
+}
+
+/// The merge of a report or calibration: one `hardsoft merge` per run
+/// (each run's folder and exactly the shard folders that hold its tasks),
+/// then the command without `--shard`.
+fn share_merge_script(job: &Job, plan: &SharePlan, merges: &[Merge], opts: &SlurmOptions) -> String {
+    let out = job.out.display().to_string();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "#!/bin/bash\n\
+         # Merges each of the {n} runs of {what}\n\
+         # from its shards into its folder under {out} (the folder a single\n\
+         # `hardsoft run` writes, data files\n\
+         # byte-identical), then runs the command without --shard, which finds the\n\
+         # finished runs and only {does}. Submitted by {SUBMIT_SCRIPT} to start once\n\
+         # every task of the array has succeeded (afterok). A run whose folder holds a\n\
+         # finished run already (summary.json) is left alone, so running this again is\n\
+         # harmless. `hardsoft merge` refuses missing, duplicated or mismatched shards\n\
+         # and then writes nothing.\n\
+         # {by}\n\
+         # Shared filesystem: as for {SHARDS_SCRIPT}.",
+        n = merges.len(),
+        what = what(job, plan),
+        does = if plan.command == "calibrate" { "fits (--force: again, if this runs again)" } else { "renders" },
+        by = written_by(),
+    );
+    let _ = writeln!(s, "#SBATCH --job-name=hardsoft-{}-merge", job.name);
+    let _ = writeln!(s, "#SBATCH --ntasks=1");
+    let _ = writeln!(s, "#SBATCH --cpus-per-task={}", opts.cpus);
+    common_directives(&mut s, opts);
+    let _ = writeln!(s, "#SBATCH --output={out}/slurm/logs/merge.out");
+    let _ = writeln!(
+        s,
+        r#"
+set -eu
+HARDSOFT="${{HARDSOFT:-{bin}}}"
+echo "hardsoft merge of {n} runs on $(hostname), $(date -u +%FT%TZ)"
+
+# merge_run RUN_DIR SHARD_DIR...: the run's shards into RUN_DIR, unless it
+# holds a finished run already.
+merge_run() {{
+  run="$1"
+  shift
+  if [ -f "$run/summary.json" ]; then
+    echo "$run holds a finished run: left alone"
+    return 0
+  fi
+  srun --ntasks=1 "$HARDSOFT" merge "$run" "$@"
+}}
+"#,
+        bin = q(&opts.hardsoft.display().to_string()),
+        n = merges.len(),
+    );
+    for m in merges {
+        let shards: Vec<String> = m.shards.iter().map(|d| q(&d.display().to_string())).collect();
+        let _ = writeln!(s, "merge_run {} {}", q(&m.dir.display().to_string()), shards.join(" "));
+    }
+    let force = if plan.command == "calibrate" { " --force" } else { "" };
+    let _ = writeln!(
+        s,
+        "\n# Every run is finished: the command itself.\nsrun --ntasks=1 \"$HARDSOFT\" {}{force} --quiet",
+        words(plan)
+    );
+    s
+}
+
 fn submit_script(job: &Job, opts: &SlurmOptions, scripts: &Scripts) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
         r#"#!/bin/bash
-# Submits the {m} shards of the run `{name}` as a job array, then the merge,
+# Submits the {m} shards of {name} as a job array, then the merge,
 # which starts once every task of the array has succeeded (afterok on the
 # array's job id). Prints both job ids. SBATCH=... picks another sbatch.
 # {by}
@@ -369,12 +635,18 @@ merge="${{merge%%;*}}"
 echo "shards: job array $array (tasks 1-{m})"
 echo "merge: job $merge (after every task of $array succeeds), into {merged}""#,
         m = opts.shards,
-        name = job.name,
+        name = match &job.share {
+            Some(plan) => what(job, plan),
+            None => format!("the run `{}`", job.name),
+        },
         by = written_by(),
         logs = q(&scripts.dir.join("logs").display().to_string()),
         shards = q(&scripts.shards.display().to_string()),
         merge = q(&scripts.merge.display().to_string()),
-        merged = job.out.join(MERGED_DIR).display(),
+        merged = match &job.share {
+            Some(_) => format!("the runs under {}, then the final command", job.out.display()),
+            None => job.out.join(MERGED_DIR).display().to_string(),
+        },
     );
     s
 }
