@@ -456,6 +456,7 @@ fn the_scripts_carry_the_options_and_name_no_host() {
         (&["cal.toml", "--calibrate", "--shards", "4", "--quick"], "--quick is an option of a report"),
         (&["gas.toml", "--shards", "4", "--quick"], "--quick is an option of a report"),
         (&["fig1", "--quick", "--shards", "7"], "have 6 tasks in all; M can be 1 to 6"),
+        (&["fig2", "--calibrate", "--shards", "2"], "`fig2` is a report of several runs, not a scene"),
     ] {
         let o = hardsoft_with(d, &[&["slurm"], args, &["--out", "refused"]].concat(), &[]);
         assert!(!o.status.success() && text(&o).contains(says), "{args:?}: {}", text(&o));

@@ -156,6 +156,9 @@ pub fn composite(spec: &str) -> Option<&'static str> {
 /// `out/slurm/`; `kind` is [`Kind::Report`] for a composite whatever is
 /// asked. Every refusal comes before anything is created.
 pub fn prepare(spec: &str, out: Option<&Path>, kind: Kind, opts: &SlurmOptions) -> anyhow::Result<(Job, Scripts)> {
+    if let (Some(c), Kind::Calibrate) = (composite(spec), kind) {
+        bail!("--calibrate {spec}: `{c}` is a report of several runs, not a scene; give a scene to calibrate");
+    }
     let kind = if composite(spec).is_some() { Kind::Report } else { kind };
     check_options(opts)?;
     if kind == Kind::Run {
