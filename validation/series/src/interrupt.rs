@@ -48,6 +48,13 @@ pub fn request_stop() {
     STOP.store(true, Ordering::SeqCst);
 }
 
+/// Withdraws a stop request, so that the next run goes on: for a process
+/// that outlives one interrupted run (the Python package, after Ctrl-C).
+pub fn clear_stop() {
+    SIGNAL.store(0, Ordering::SeqCst);
+    STOP.store(false, Ordering::SeqCst);
+}
+
 /// Test hooks, read once from the environment: `HARDSOFT_STOP_AFTER_POLLS=k`
 /// acts as a signal at the k-th check of the run (during thermalization,
 /// an engine run or between tasks); `HARDSOFT_ABORT_AFTER_CHECKPOINTS=k`
