@@ -25,10 +25,22 @@ from ._hardsoft import (
 #: Eq. (6): the collision frequency per particle, f_c = sqrt(E) / t_E(0).
 eq6 = collision_frequency
 
+
+def g2(nu):
+    """Henderson's contact probability of discs, g_2(nu) (contact_probability(2, nu))."""
+    return contact_probability(2, nu)
+
+
+def g3(nu):
+    """Carnahan-Starling's contact probability of spheres, g_3(nu) (contact_probability(3, nu))."""
+    return contact_probability(3, nu)
+
 __all__ = [
     "haff_energy",
     "enskog_time",
     "contact_probability",
+    "g2",
+    "g3",
     "scaled_time",
     "collision_frequency",
     "eq6",

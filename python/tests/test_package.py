@@ -257,6 +257,8 @@ def test_theory_is_the_rust_functions_vectorised():
     nu = np.linspace(0.05, 0.5, 10)
     g3 = theory.contact_probability(3, nu)
     np.testing.assert_allclose(g3, (1 - nu / 2) / (1 - nu) ** 3, rtol=1e-15)
+    np.testing.assert_array_equal(theory.g3(nu), g3)
+    np.testing.assert_allclose(theory.g2(nu), (1 - 7 * nu / 16) / (1 - nu) ** 2, rtol=1e-15)
     # The global equation of state equals the fluid branch below ν = 0.5.
     np.testing.assert_allclose(theory.pressure_global_2d(nu), theory.pressure_elastic(2, nu), rtol=1e-6)
     # Eq. (6) with Haff's E is the HCS collision frequency.
