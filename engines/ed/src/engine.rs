@@ -363,7 +363,9 @@ impl<const D: usize> EdEngine<D> {
     /// the next event lies beyond.
     fn step(&mut self, t_max: f64) -> Result<bool, EngineError> {
         let (i, t) = self.queue.min();
-        if t > t_max {
+        // No event at all (`∞`: every particle at rest) is never due, not
+        // even by `t_max = ∞`, whose caller then says why it stopped.
+        if t > t_max || t == f64::INFINITY {
             return Ok(false);
         }
         self.queue.taken();

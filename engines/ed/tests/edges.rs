@@ -127,3 +127,22 @@ fn worst_overlap<const D: usize>(scene: &hardsoft_core::Scene) -> f64 {
         })
         .fold(f64::NEG_INFINITY, f64::max)
 }
+
+/// A gas at rest has no next event: advancing it by collisions stops with
+/// that diagnosis instead of taking the empty queue's `∞` as an event
+/// (it looped for ever), and advancing it in time leaves it where it is.
+#[test]
+fn a_gas_at_rest_stops_with_a_diagnosis() {
+    let scene = common::scene(3, 64, 0.1, 0.9, 5, 0.0);
+    let mut state = common::start::<3>(&scene);
+    state.velocities.iter_mut().for_each(|v| *v = hardsoft_core::Vector::<3>::zeros());
+    let config = EdConfig { restitution: 0.9, contact_time: 0.0 };
+    let mut ed = EdEngine::<3>::new(&state, config).unwrap();
+    let e = ed.advance(Target::Collisions(1)).expect_err("no collision can happen").to_string();
+    assert!(e.contains("every particle is at rest"), "{e}");
+    let mut ed = EdEngine::<3>::new(&state, config).unwrap();
+    ed.advance(Target::Time(5.0)).unwrap();
+    assert_eq!(ed.time(), 5.0);
+    assert!(ed.state().positions == state.positions, "a gas at rest does not move");
+    assert_eq!(ed.collisions(), 0);
+}
