@@ -308,6 +308,20 @@ fn common_directives(s: &mut String, opts: &SlurmOptions) {
     }
 }
 
+/// The `#SBATCH` lines of a job array of `opts.shards` tasks, warned
+/// before their time limit and requeueable, each logging to its own file.
+fn array_directives(s: &mut String, job: &Job, opts: &SlurmOptions) {
+    let _ = writeln!(s, "#SBATCH --job-name=hardsoft-{}", job.name);
+    let _ = writeln!(s, "#SBATCH --array=1-{}", opts.shards);
+    let _ = writeln!(s, "#SBATCH --ntasks=1");
+    let _ = writeln!(s, "#SBATCH --cpus-per-task={}", opts.cpus);
+    common_directives(s, opts);
+    let _ = writeln!(s, "#SBATCH --signal=TERM@{WARNING_S}");
+    let _ = writeln!(s, "#SBATCH --requeue");
+    let _ = writeln!(s, "#SBATCH --open-mode=append");
+    let _ = writeln!(s, "#SBATCH --output={}/slurm/logs/shard-%a.out", job.out.display());
+}
+
 fn shards_script(job: &Job, opts: &SlurmOptions) -> String {
     let m = opts.shards;
     let out = job.out.display().to_string();
@@ -340,15 +354,7 @@ fn shards_script(job: &Job, opts: &SlurmOptions) -> String {
         by = written_by(),
         max = opts.max_requeues,
     );
-    let _ = writeln!(s, "#SBATCH --job-name=hardsoft-{}", job.name);
-    let _ = writeln!(s, "#SBATCH --array=1-{m}");
-    let _ = writeln!(s, "#SBATCH --ntasks=1");
-    let _ = writeln!(s, "#SBATCH --cpus-per-task={}", opts.cpus);
-    common_directives(&mut s, opts);
-    let _ = writeln!(s, "#SBATCH --signal=TERM@{WARNING_S}");
-    let _ = writeln!(s, "#SBATCH --requeue");
-    let _ = writeln!(s, "#SBATCH --open-mode=append");
-    let _ = writeln!(s, "#SBATCH --output={out}/slurm/logs/shard-%a.out");
+    array_directives(&mut s, job, opts);
     let _ = writeln!(
         s,
         r#"
@@ -500,15 +506,7 @@ fn share_shards_script(job: &Job, plan: &SharePlan, opts: &SlurmOptions) -> Stri
         by = written_by(),
         max = opts.max_requeues,
     );
-    let _ = writeln!(s, "#SBATCH --job-name=hardsoft-{}", job.name);
-    let _ = writeln!(s, "#SBATCH --array=1-{m}");
-    let _ = writeln!(s, "#SBATCH --ntasks=1");
-    let _ = writeln!(s, "#SBATCH --cpus-per-task={}", opts.cpus);
-    common_directives(&mut s, opts);
-    let _ = writeln!(s, "#SBATCH --signal=TERM@{WARNING_S}");
-    let _ = writeln!(s, "#SBATCH --requeue");
-    let _ = writeln!(s, "#SBATCH --open-mode=append");
-    let _ = writeln!(s, "#SBATCH --output={out}/slurm/logs/shard-%a.out");
+    array_directives(&mut s, job, opts);
     let _ = writeln!(
         s,
         r#"
