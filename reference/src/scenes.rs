@@ -23,6 +23,8 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("fig1-saturation", include_str!("../scenes/fig1-saturation.toml")),
     ("fig2-left", include_str!("../scenes/fig2-left.toml")),
     ("fig2-right", include_str!("../scenes/fig2-right.toml")),
+    // The measurement behind the ED-against-J checks (docs/physics.md).
+    ("j-error", include_str!("../scenes/j-error.toml")),
 ];
 
 /// A built-in scene's file as it is, comments included (`hardsoft scenes

@@ -4,4 +4,5 @@
 
 pub mod calibration;
 pub mod gates;
+pub mod jcheck;
 pub mod theory;
