@@ -13,22 +13,16 @@ pub struct Deviation {
     pub at_tau: f64,
     /// Standard error of `E/E_J` there (NaN for one replica).
     pub se: f64,
-    /// The standard error of `E/E_J` pooled over the rows (RMS): with few
-    /// replicas the estimate at one row has few degrees of freedom (one for
-    /// two replicas, often far too small by chance), the pooled one has many.
-    pub se_pooled: f64,
     /// RMS of `E/E_J − 1` over the rows.
     pub rms: f64,
 }
 
 pub fn deviation(s: &EngineData, j: &JSolution) -> Deviation {
     let (mut worst, mut at, mut se, mut sum2, mut n) = (0.0f64, f64::NAN, f64::NAN, 0.0, 0usize);
-    let mut se2 = 0.0;
     for k in s.rows().filter(|&k| s.tau[k] <= j.tau_max()) {
         let ej = j.energy(s.tau[k]);
         let d = s.e[k] / ej - 1.0;
         sum2 += d * d;
-        se2 += s.se.as_ref().map(|v| (v[k] / ej).powi(2)).unwrap_or(f64::NAN);
         n += 1;
         if d.abs() > worst.abs() {
             worst = d;
@@ -37,7 +31,7 @@ pub fn deviation(s: &EngineData, j: &JSolution) -> Deviation {
         }
     }
     let n = n.max(1) as f64;
-    Deviation { value: worst, at_tau: at, se, se_pooled: (se2 / n).sqrt(), rms: (sum2 / n).sqrt() }
+    Deviation { value: worst, at_tau: at, se, rms: (sum2 / n).sqrt() }
 }
 
 /// `(τ, E/E_τ, standard error of E/E_τ)` at the row where `E/E_τ` is largest.
@@ -142,4 +136,13 @@ mod tests {
         let (t, q, _) = peak(&s);
         assert!(q > 1.5 && t > 1.0 && t < 4.0, "peak {q} at {t}");
     }
+}
+
+/// Each replica's `(τ, E/E_J − 1)` series (the statistics of
+/// `hardsoft_checks::jcheck` read these).
+pub fn replica_deviations(s: &EngineData, j: &JSolution) -> Vec<(Vec<f64>, Vec<f64>)> {
+    s.replicas
+        .iter()
+        .filter_map(|r| Some(hardsoft_checks::jcheck::deviations(r.col("tau").ok()?, r.col("E").ok()?, j)))
+        .collect()
 }

@@ -19,6 +19,7 @@ pub mod workprecision;
 use analysis::{deviation, effective_tau_c0, last_ratio, peak};
 use anyhow::Context;
 use data::{CaseData, EngineData, RunData};
+use hardsoft_checks::jcheck;
 use hardsoft_checks::theory::{self, haff_energy, JSolution, Psi};
 use hardsoft_series::checks::CheckRecord;
 use hardsoft_series::stats::t_quantile;
@@ -557,12 +558,65 @@ fn left_section(run: &RunData, cases: &[&CaseData], at: &Where, findings: &mut V
          and returns towards it as the gas cools. The deviation from the J curve is measured, not assumed: the table \
          gives its largest value and where it occurs.",
     );
+    s.table(&window_header(), cases.iter().map(|c| window_row(run, c, theory)).collect::<anyhow::Result<_>>()?);
+    s.para(format!(
+        "E_ED/E_J − 1 in %, averaged replica by replica over windows of ln(1 + τ) (mean ± standard error over \
+         replicas; σ√N is the spread of one replica's window mean times √N, constant if the spread goes as \
+         1/√N), and the largest deviation of the replica mean over τ ≤ 10 and τ ≤ 100 (± a bootstrap over \
+         replicas of that maximum, {BOOTS} resamples). The J checks use the window means (docs/physics.md, \
+         \"The J expansion's error against N\"): unlike the maximum they are not pushed up by their own noise."
+    ));
     findings.push(format!(
         "{}ED (TC model) against the third-order J solution: largest deviation {}.",
         prefix,
         worst_text.join(", ")
     ));
     Ok(s)
+}
+
+/// Bootstrap resamples of the largest deviation in the window table.
+const BOOTS: usize = 1000;
+
+fn window_header() -> Vec<&'static str> {
+    let mut h = vec!["τ_c(0)", "replicas"];
+    for w in jcheck::WINDOWS {
+        h.push(match w.name {
+            "early" => "0.2 ≤ τ ≤ 1: % (σ√N)",
+            "peak" => "1 ≤ τ ≤ 10: % (σ√N)",
+            _ => "10 ≤ τ ≤ 100: % (σ√N)",
+        });
+    }
+    h.extend(["largest, τ ≤ 10: %", "largest, τ ≤ 100: %"]);
+    h
+}
+
+/// One row of the window table: the statistics `hardsoft_checks::jcheck`
+/// computes, for one case's ED replicas.
+fn window_row(run: &RunData, c: &CaseData, theory: &Theory) -> anyhow::Result<Vec<String>> {
+    let e = c.engine("ed").context("window table without ED")?;
+    let j3 = theory.j(c.ed_tau_c0, Psi::ThirdOrder)?;
+    let reps = analysis::replica_deviations(e, &j3);
+    let root_n = (run.scene.particles as f64).sqrt();
+    let mut row = vec![fmt_tc(c.ed_tau_c0), reps.len().to_string()];
+    for w in jcheck::WINDOWS {
+        row.push(match jcheck::window_stat(&reps, w) {
+            Some(s) if s.replicas >= 2 => {
+                format!("{:+.3} ± {:.3} ({:.3})", 100.0 * s.mean, 100.0 * s.se, 100.0 * s.sd * root_n)
+            }
+            Some(s) => format!("{:+.3}", 100.0 * s.mean),
+            None => "—".into(),
+        });
+    }
+    let reach = reps.iter().map(|(t, _)| t.last().copied().unwrap_or(0.0)).fold(f64::INFINITY, f64::min);
+    for hi in [10.0, 100.0] {
+        row.push(match jcheck::max_deviation(&reps, hi, BOOTS) {
+            Some(m) if reach >= hi * (1.0 - 1e-9) && reps.len() >= 2 => {
+                format!("{:+.3} ± {:.3} at τ = {:.2}", 100.0 * m.value, 100.0 * m.se_bootstrap, m.at_tau)
+            }
+            _ => "—".into(),
+        });
+    }
+    Ok(row)
 }
 
 fn right_section(
@@ -721,17 +775,6 @@ fn provenance_section(run: &RunData, prefix: &str) -> Section {
 
 // ------------------------------------------------------------------ checks
 
-/// Measured error of the third-order expansion against the TC model (max
-/// over τ ≤ 100 of |E_sim/E_J − 1|; 3D, N = 2000, ν = 0.25, r = 0.99): the
-/// `ed-tc-j` gates' numbers, and 10 % at τ_c(0) = 1 (README).
-fn tc_theory_error(tau_c0: f64) -> Option<f64> {
-    hardsoft_checks::gates::TC_THEORY_ERROR
-        .iter()
-        .chain(&[(1.0, 0.10)])
-        .find(|(t, _)| (t - tau_c0).abs() < 1e-9 * t)
-        .map(|p| p.1)
-}
-
 /// The checks this scene's data supports, gate-style.
 pub fn scene_checks(run: &RunData) -> anyhow::Result<Vec<GateResult>> {
     let mut out = Vec::new();
@@ -742,31 +785,45 @@ pub fn scene_checks(run: &RunData) -> anyhow::Result<Vec<GateResult>> {
     let theory = Theory::new(tmax);
     let m = run.scene.replicas;
     for c in &run.cases {
-        // ED against J at the measured theory error.
-        if let (Some(e), 3, Some(err)) = (c.engine("ed"), run.scene.dim, tc_theory_error(c.ed_tau_c0)) {
-            let d = deviation(e, &*theory.j(c.ed_tau_c0, Psi::ThirdOrder)?);
-            // Pooled over τ: the standard error at the worst row alone rests
-            // on m − 1 degrees of freedom (one for two replicas).
-            let se = if d.se_pooled.is_finite() { d.se_pooled } else { 0.0 };
-            let tol = err + 3.0 * se;
-            out.push(GateResult {
-                error: None,
-                id: format!("ed-j-{}", fmt_tc(c.ed_tau_c0)),
-                metric: format!("max over τ of |E_ED/E_J − 1|, third-order Ψ, τ_c(0) = {}", fmt_tc(c.ed_tau_c0)),
-                value: d.value.abs(),
-                tolerance: tol,
-                reason: format!(
-                    "measured error of the third-order expansion at this τ_c(0), {err} (3D, N = 2000, 64 replicas, the \
-                     ed-tc-j gates), + 3 standard errors of the replica mean pooled over τ ({:.1e}); signed {:+.4} \
-                     at τ = {:.2}",
-                    3.0 * se,
-                    d.value,
-                    d.at_tau
-                ),
-                passed: d.value.abs() <= tol,
-                wall_s: 0.0,
-                detail: json!({ "signed": d.value, "at_tau": d.at_tau }),
-            });
+        // ED against J: the window means against the expansion's measured
+        // error at this N (hardsoft_checks::jcheck). No check where the
+        // measurements do not reach (another ν, r, dimension, τ_c(0) or N).
+        if let Some(e) = c.engine("ed").filter(|_| c.ed_tau_c0 > 0.0) {
+            let setting = jcheck::Setting {
+                dim: run.scene.dim,
+                particles: run.scene.particles,
+                volume_fraction: run.scene.volume_fraction,
+                restitution: run.scene.restitution,
+                tau_c0: c.ed_tau_c0,
+            };
+            if jcheck::not_calibrated(&setting).is_none() {
+                let reps = analysis::replica_deviations(e, &*theory.j(c.ed_tau_c0, Psi::ThirdOrder)?);
+                if let Ok(jc) = jcheck::check(&setting, &reps) {
+                    let w = jc.worst();
+                    out.push(GateResult {
+                        error: None,
+                        id: format!("ed-j-{}", fmt_tc(c.ed_tau_c0)),
+                        metric: format!(
+                            "largest |z| over the windows of the replica mean of E_ED/E_J − 1 (third-order Ψ, \
+                             averaged over each window) against the expansion's measured error, τ_c(0) = {}",
+                            fmt_tc(c.ed_tau_c0)
+                        ),
+                        value: w.z.abs(),
+                        tolerance: jc.z_bound,
+                        reason: format!(
+                            "z = (D − ε(N))/√(σ(N)²/m + se_ε²): D the replica mean of E_ED/E_J − 1 averaged over a \
+                             window, ε(N) and σ(N) the expansion's measured error and one replica's spread at N = {} \
+                             (docs/physics.md), m = {}; {}",
+                            run.scene.particles,
+                            w.stat.replicas,
+                            hardsoft_checks::gates::jcheck_worst(&jc)
+                        ),
+                        passed: jc.passed,
+                        wall_s: 0.0,
+                        detail: hardsoft_checks::gates::jcheck_detail(&jc),
+                    });
+                }
+            }
         }
         // ED further from E_τ than MD at the same t_c (the paper's finding).
         if let (Some(ed), Some(md)) = (c.engine("ed"), c.engine("md")) {

@@ -7,7 +7,7 @@
 use anyhow::{bail, Context};
 use chrono::{DateTime, Utc};
 use hardsoft_checks::gates::{self, BinaryContact, Gate, Input, Needs};
-pub use hardsoft_checks::gates::{Faults, Suite, TC_THEORY_ERROR};
+pub use hardsoft_checks::gates::{Faults, Suite};
 use hardsoft_core::Scene;
 use hardsoft_md::{phase_sweep, ContactLaw};
 use hardsoft_runner::checkpoint::is_interrupted;

@@ -5,24 +5,13 @@
 //! the scenes is the command's business (`hardsoft validate`); this module
 //! only reads what the runs wrote.
 
+use crate::jcheck;
 use crate::theory::{self, JSolution, Psi};
 use hardsoft_series::stats::mean_se;
 use hardsoft_series::{GateResult, Series};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// τ_c(0) of the TC gates and the measured third-order theory error at
-/// each: max over τ ≤ 100 of |E_sim/E_J − 1| (all at τ ≈ 2–3), 3D,
-/// N = 2000, ν = 0.25, r = 0.99, 60 log-spaced samples; the mean of two
-/// runs of 32 replicas each (this scene with `replicas = 32`, `seed = 100`,
-/// `hardsoft report` of the folder; the two ED engines of 2026-12-13, the
-/// tournament tree and the calendar: 0.39 / 0.43 %, 0.91 / 0.99 %,
-/// 2.83 / 2.84 %, standard error about 0.04 % each). From 4 replicas the
-/// maximum was noisy (0.82 % at 0.1 once). The simulations lie between Ψ_LM
-/// and the third-order Ψ, closer to the latter: the expansion over-predicts
-/// E/E_τ.
-pub const TC_THEORY_ERROR: [(f64, f64); 3] = [(0.03, 0.0041), (0.1, 0.0095), (0.3, 0.0284)];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Suite {
@@ -322,33 +311,34 @@ fn haff_gates() -> Vec<Gate> {
 
 // ---------------------------------------------------------------- TC and J
 
-/// The standard error of a `tc-j` sample is pooled with this many samples
-/// on either side (60 log-spaced samples from τ = 0.08 to 100: the 11
-/// span a factor of about 4 in τ).
-const SE_POOL: usize = 5;
-
 fn tc_scene() -> String {
     format!(
-        "dim = 3\nparticles = 2000\nvolume_fraction = 0.25\nrestitution = 0.99\nreplicas = {REPLICAS}\n\
+        "dim = 3\nparticles = {TC_PARTICLES}\nvolume_fraction = 0.25\nrestitution = 0.99\nreplicas = {REPLICAS}\n\
          [stop]\ntau = 100.0\n[ed]\ntau_c0 = [0.03, 0.1, 0.3]\n[output]\nsamples = 60\n"
     )
 }
 
+/// N of the TC gates' scene.
+const TC_PARTICLES: usize = 2000;
+
 fn tc_gates() -> Vec<Gate> {
-    TC_THEORY_ERROR
+    TC_TAU_C0
         .into_iter()
-        .map(|(tau_c0, theory_error)| {
+        .map(|tau_c0| {
             gate(
                 format!("ed-tc-j-{tau_c0}"),
-                format!("max over τ ≤ 100 of |E/E_J − 1|, third-order Ψ, τ_c(0) = {tau_c0}"),
+                format!(
+                    "largest |z| over the windows of τ ≤ 100 of the replica mean of E/E_J − 1 (third-order Ψ, \
+                     averaged over each window) against the expansion's measured error, τ_c(0) = {tau_c0}"
+                ),
                 CI_FULL,
                 runs([("tc-j".to_string(), tc_scene())]),
-                theory_error,
+                jcheck::z_bound(jcheck::WINDOWS.len()),
                 format!(
-                    "measured theory error of the third-order expansion at this τ_c(0), {theory_error} (3D, \
-                     N = 2000, 64 replicas), + 3 standard errors of the replica mean ({{3se}}, pooled over the {} \
-                     samples nearest in ln τ); shown at the τ closest to its bound",
-                    2 * SE_POOL + 1
+                    "z = (D − ε(N))/√(σ(N)²/m + se_ε²): D the replica mean of E/E_J − 1 averaged over a window, ε(N) \
+                     and σ(N) the expansion's measured error and one replica's spread at N = {TC_PARTICLES} \
+                     (docs/physics.md), m = {REPLICAS}; the gate's false-alarm rate is at most {}; {{worst}}",
+                    jcheck::ALPHA
                 ),
                 move |g, input| tc_measure(g, input, tau_c0),
             )
@@ -356,39 +346,70 @@ fn tc_gates() -> Vec<Gate> {
         .collect()
 }
 
+/// τ_c(0) of the TC gates.
+const TC_TAU_C0: [f64; 3] = [0.03, 0.1, 0.3];
+
 fn tc_measure(g: &Gate, input: &Input, tau_c0: f64) -> anyhow::Result<Measured> {
-    let theory_error = g.tolerance;
-    let s = Series::read(&input.dirs[0].join(format!("tau_c0={tau_c0}/ed.csv")))?;
-    let (taus, e, se) = (s.col("tau")?, s.col("E")?, s.col("E_se")?);
+    let case = input.dirs[0].join(format!("tau_c0={tau_c0}"));
     let j = JSolution::solve(tau_c0, Psi::ThirdOrder, 100.0)?;
     let r = input.faults.theory_restitution(0.99);
-    // The relative standard error of the replica mean, pooled (RMS) over the
-    // nearest samples in ln τ: from 4 replicas one sample's has 3 degrees of
-    // freedom and can come out several times too small by chance; the
-    // neighbours' share its τ-dependence.
-    let rel: Vec<f64> = (0..taus.len()).map(|k| se[k] / e[k]).collect();
-    let pooled = |k: usize| {
-        let (a, b) = (k.saturating_sub(SE_POOL).max(1), (k + SE_POOL + 1).min(taus.len()));
-        (rel[a..b].iter().map(|x| x * x).sum::<f64>() / (b - a) as f64).sqrt()
-    };
-    // The τ closest to its bound (or furthest beyond it).
-    let (mut worst, mut at, mut se_at, mut margin) = (0.0f64, 0.0, 0.0, f64::NEG_INFINITY);
-    for k in 1..taus.len() {
-        // The theory's τ for a different restitution (fault test).
-        let tau_th = taus[k] * theory::dissipation(r) / theory::dissipation(0.99);
-        let dev = e[k] / j.energy(tau_th.min(100.0)) - 1.0;
-        let se_k = pooled(k);
-        if dev.abs() - (theory_error + 3.0 * se_k) > margin {
-            (worst, at, se_at, margin) = (dev, taus[k], se_k, dev.abs() - theory_error - 3.0 * se_k);
-        }
-    }
-    let tol = theory_error + 3.0 * se_at;
-    Ok(Measured::within(
-        worst.abs(),
-        tol,
-        json!({ "signed_deviation": worst, "at_tau": at }),
-        g.reason.replace("{3se}", &format!("{:.1e}", 3.0 * se_at)),
-    ))
+    let reps = (0..REPLICAS)
+        .map(|k| {
+            let s = Series::read(&case.join(format!("replicas/{k}/ed.csv")))?;
+            // The theory's τ for a different restitution (fault test).
+            let tau: Vec<f64> =
+                s.col("tau")?.iter().map(|t| t * theory::dissipation(r) / theory::dissipation(0.99)).collect();
+            let (t, y) = jcheck::deviations(&tau, s.col("E")?, &j);
+            // Back on the run's τ, so the windows are the run's.
+            Ok((t.iter().map(|t| t * theory::dissipation(0.99) / theory::dissipation(r)).collect(), y))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let setting = jcheck::Setting { dim: 3, particles: TC_PARTICLES, volume_fraction: 0.25, restitution: 0.99, tau_c0 };
+    let c = jcheck::check(&setting, &reps).map_err(|why| anyhow::anyhow!("no J check: {why}"))?;
+    let w = c.worst();
+    Ok(Measured {
+        value: w.z.abs(),
+        tolerance: c.z_bound,
+        passed: c.passed,
+        detail: jcheck_detail(&c),
+        reason: g.reason.replace("{worst}", &jcheck_worst(&c)),
+    })
+}
+
+/// The windows of a J check as JSON (gates and report checks).
+pub fn jcheck_detail(c: &jcheck::JCheck) -> Value {
+    let windows: Vec<Value> = c
+        .windows
+        .iter()
+        .map(|w| {
+            json!({ "window": [w.stat.window.lo, w.stat.window.hi], "replicas": w.stat.replicas,
+                "mean": w.stat.mean, "replica_sd": w.stat.sd, "expected": w.expected.mean,
+                "expected_se": w.expected.mean_se, "sigma": w.expected.sd, "z": w.z, "p": w.p })
+        })
+        .collect();
+    json!({ "windows": windows, "z_bound": c.z_bound, "p_adjusted": c.p_adjusted })
+}
+
+/// The worst window of a J check in words.
+pub fn jcheck_worst(c: &jcheck::JCheck) -> String {
+    let w = c.worst();
+    let k = c.windows.len();
+    format!(
+        "{k} window{} covered, each held at |z| ≤ {:.2} (α/{k}, α = {}); worst {} ≤ τ ≤ {}: D = {:+.3} %, \
+         ε(N) = {:+.3} ± {:.3} %, σ(N)/√m = {:.3} %, z = {:+.2}, p = {:.2e} ({k}p = {:.2e})",
+        if k == 1 { "" } else { "s" },
+        c.z_bound,
+        jcheck::ALPHA,
+        w.stat.window.lo,
+        w.stat.window.hi,
+        100.0 * w.stat.mean,
+        100.0 * w.expected.mean,
+        100.0 * w.expected.mean_se,
+        100.0 * w.expected.sd / (w.stat.replicas as f64).sqrt(),
+        w.z,
+        w.p,
+        c.p_adjusted,
+    )
 }
 
 // ---------------------------------------------------------------- MD
