@@ -129,7 +129,7 @@ fn ed_and_md_run_from_one_initial_state() {
     let ed = std::fs::read_to_string(r.join("ed.csv")).unwrap();
     let md = std::fs::read_to_string(r.join("md.csv")).unwrap();
     assert!(md.starts_with("t,tau,E,fc,collisions_per_particle"));
-    assert!(md.lines().next().unwrap().ends_with("contacts_per_particle,multi_contact_fraction,max_overlap"));
+    assert!(md.lines().next().unwrap().ends_with("contacts_per_particle,multi_contact_fraction,max_overlap,E_total"));
     assert_eq!(ed.lines().count(), md.lines().count());
     let prov: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(r.join("provenance.json")).unwrap()).unwrap();

@@ -67,9 +67,12 @@ pub const MAX_OUTPUT_STEPS: usize = 5000;
 /// checked every step (`neigh_modify delay 0 every 1 check yes`).
 pub const SKIN: f64 = 0.3;
 
-/// Columns of the reference time series: those of `md.csv`, in its order,
-/// then the step. `fc`, `collisions_per_particle`, `collisions` and
-/// `max_overlap` stay empty: the codes do not count contacts begun.
+/// Columns of the reference time series: those of `md.csv` up to
+/// `max_overlap`, in its order, then the step. `fc`,
+/// `collisions_per_particle`, `collisions` and `max_overlap` stay empty: the
+/// codes do not count contacts begun. `md.csv`'s `E_total` is not among
+/// them: the codes' `pe` is zero for granular pair styles, so the elastic
+/// energy would have to be computed from dumped positions.
 pub const COLUMNS: [&str; 12] = [
     BASE_COLUMNS[0],
     BASE_COLUMNS[1],

@@ -5,7 +5,7 @@
 use crate::checkpoint::Task;
 use crate::driver::{sample_series, Columns, EngineRun, Sampled};
 use hardsoft_core::scene::EngineKind;
-use hardsoft_core::{Engine, Scene, State};
+use hardsoft_core::{CheckpointError, Dec, Enc, Engine, Scene, State};
 use hardsoft_md::{effective_contact, MdEngine};
 use hardsoft_series::summary::EngineSummary;
 use hardsoft_series::Cell;
@@ -15,16 +15,27 @@ use std::path::Path;
 
 pub use hardsoft_md::check_step;
 
-/// The MD columns: contact statistics.
-struct MdColumns;
+/// The MD columns: contact statistics, and the total energy `E_total =
+/// (K + U)/K(0)` with `U = Σ k δ²/2` over the open contacts (the kinetic `E`
+/// leaves out what the springs hold; at r = 1 `E_total` is conserved to the
+/// integrator's order).
+struct MdColumns {
+    /// `K(0)`, the same reference as `E`'s.
+    k0: f64,
+}
 
 impl<const D: usize> Columns<MdEngine<D>> for MdColumns {
     fn names(&self) -> Vec<&'static str> {
-        vec!["contacts_per_particle", "multi_contact_fraction", "max_overlap"]
+        vec!["contacts_per_particle", "multi_contact_fraction", "max_overlap", "E_total"]
+    }
+
+    fn start(&mut self, md: &MdEngine<D>) {
+        self.k0 = md.kinetic_energy();
     }
 
     fn row(&mut self, md: &mut MdEngine<D>) -> Vec<Cell> {
-        vec![md.contacts_per_particle(), md.multi_contact_fraction(), md.take_max_overlap()]
+        let e_total = md.total_energy() / self.k0;
+        vec![md.contacts_per_particle(), md.multi_contact_fraction(), md.take_max_overlap(), e_total]
             .into_iter()
             .map(Cell::Num)
             .collect()
@@ -32,6 +43,15 @@ impl<const D: usize> Columns<MdEngine<D>> for MdColumns {
 
     fn work(&self, md: &MdEngine<D>) -> Option<(&'static str, u64)> {
         Some(("steps", md.steps()))
+    }
+
+    fn save(&self, e: &mut Enc) {
+        e.f64(self.k0);
+    }
+
+    fn load(&mut self, d: &mut Dec) -> Result<(), CheckpointError> {
+        self.k0 = d.f64()?;
+        Ok(())
     }
 }
 
@@ -52,8 +72,17 @@ pub fn run_md<const D: usize>(
         check_step(md.contact_law(), config.dt, state.diameter)?;
         Ok(md)
     };
-    let Sampled { engine: md, table, error, wall_s: wall, spatial, trajectory, .. } =
-        sample_series::<D, _, _>(make, MdColumns, EngineKind::Md, scene, grid, budget, progress, task, out)?;
+    let Sampled { engine: md, table, error, wall_s: wall, spatial, trajectory, .. } = sample_series::<D, _, _>(
+        make,
+        MdColumns { k0: f64::NAN },
+        EngineKind::Md,
+        scene,
+        grid,
+        budget,
+        progress,
+        task,
+        out,
+    )?;
     let law = *md.contact_law();
     let atom_steps = md.steps() as f64 * scene.particles as f64;
     let mut summary = EngineSummary::new(
