@@ -261,6 +261,29 @@ fn a_sharded_calibration_merged_run_by_run_fits_as_the_single_one() {
     let p: serde_json::Value =
         serde_json::from_slice(&std::fs::read(d.join("sh/nu0.25-r0.9/md/provenance.json")).unwrap()).unwrap();
     assert_eq!(p["merged_from"].as_array().map(Vec::len), Some(3));
+
+    // The same runs fitted on E_total instead of E: nothing runs again, and
+    // α grows (U ≥ 0 lifts MD's curve, and ED's E rises with α).
+    let alphas = |f: &str| -> Vec<(f64, String)> {
+        let text = std::fs::read_to_string(d.join("direct").join(f)).unwrap();
+        let mut lines = text.lines();
+        assert!(lines.next().unwrap().ends_with(",start,energy"));
+        lines
+            .map(|l| {
+                let c: Vec<&str> = l.split(',').collect();
+                (c[1].parse().unwrap(), c[c.len() - 2..].join(","))
+            })
+            .collect()
+    };
+    let kinetic = alphas("calibration.csv");
+    let md_prov = std::fs::read(d.join("direct/nu0.25-r0.9/md/provenance.json")).unwrap();
+    ok(d, &["calibrate", "scene.toml", "--out", "direct", "--force", "--quiet", "--set", "calibrate.energy=total"]);
+    assert_eq!(std::fs::read(d.join("direct/nu0.25-r0.9/md/provenance.json")).unwrap(), md_prov, "MD ran again");
+    let total = alphas("calibration.csv");
+    for ((ak, wk), (at, wt)) in kinetic.iter().zip(&total) {
+        assert_eq!((wk.as_str(), wt.as_str()), ("shared,kinetic", "shared,total"));
+        assert!(at > ak, "α on E_total {at} against {ak} on E");
+    }
 }
 
 #[test]

@@ -65,6 +65,23 @@ fn bars(color: plotters::style::RGBColor, pts: &[(f64, f64, f64)]) -> Vec<Series
     pts.iter().map(|&(x, lo, hi)| Series::line("", color, vec![(x, lo), (x, hi)]).unlabelled()).collect()
 }
 
+/// The MD energies the points were fitted on, in words.
+fn energies(rec: &CalibrationRecord) -> String {
+    let mut e: Vec<&str> =
+        rec.points
+            .iter()
+            .map(|p| {
+                if p.energy == "total" {
+                    "E_total = (K + U)/K(0), the springs' energy counted"
+                } else {
+                    "the kinetic E"
+                }
+            })
+            .collect();
+    e.dedup();
+    e.join("; ")
+}
+
 pub fn sections(dir: &Path, plots: &Path, findings: &mut Vec<String>) -> anyhow::Result<Vec<Section>> {
     let rec = CalibrationRecord::read(dir)?;
     let pts = points(&rec)?;
@@ -72,8 +89,11 @@ pub fn sections(dir: &Path, plots: &Path, findings: &mut Vec<String>) -> anyhow:
     let mut s = Section::new("Calibration: the TC contact time against soft spheres");
     s.para(format!(
         "For each MD contact duration t_c (τ_c(0) = t_c/t_E(0)), the factor α for which ED with the TC contact \
-         time α t_c cools like the MD from the same initial states. Objective: {}. Interval: {}.",
-        rec.objective, rec.interval
+         time α t_c cools like the MD from the same initial states. Objective: {}. Interval: {}. MD energy \
+         fitted on: {}.",
+        rec.objective,
+        rec.interval,
+        energies(&rec)
     ));
 
     // α against τ_c(0), one series per (ν, r).

@@ -155,6 +155,8 @@ pub fn calibrate(name: &str, scene: &Scene, out: &Path, force: bool, progress: b
             Cell::from(p.ed_tc_elastic_fraction_alpha),
             Cell::from(p.md_max_excess),
             Cell::from(p.ed_max_excess_alpha1),
+            Cell::from(p.start),
+            Cell::from(p.energy),
         ]);
     }
     t.write(&out.join("calibration.csv"))?;

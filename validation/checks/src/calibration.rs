@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The columns of `calibration.csv` (public contract: the first four).
-pub const COLUMNS: [&str; 18] = [
+pub const COLUMNS: [&str; 20] = [
     "tau_c0",
     "alpha",
     "alpha_lo",
@@ -48,6 +48,8 @@ pub const COLUMNS: [&str; 18] = [
     "ed_tc_elastic_fraction_alpha",
     "md_max_excess",
     "ed_max_excess_alpha1",
+    "start",
+    "energy",
 ];
 
 /// Natural cubic spline through `(x_i, y_i)`, `x` increasing.
@@ -215,6 +217,10 @@ pub struct Point {
     /// Largest `Ē/E_τ − 1` over the window.
     pub md_max_excess: f64,
     pub ed_max_excess_alpha1: Option<f64>,
+    /// The MD start (`shared`: the ED's initial state).
+    pub start: &'static str,
+    /// The MD energy fitted on (`kinetic` or `total`).
+    pub energy: &'static str,
 }
 
 /// `calibration.json` of a `hardsoft calibrate` folder. Fields in
@@ -271,6 +277,20 @@ pub struct PointRecord {
     pub tau_c0: f64,
     pub tau_window: [f64; 2],
     pub volume_fraction: f64,
+    /// The MD start; files written before it was recorded had `shared`.
+    #[serde(default = "shared")]
+    pub start: String,
+    /// The MD energy fitted on; before it was recorded, `kinetic`.
+    #[serde(default = "kinetic")]
+    pub energy: String,
+}
+
+fn shared() -> String {
+    "shared".into()
+}
+
+fn kinetic() -> String {
+    "kinetic".into()
 }
 
 impl From<&Point> for PointRecord {
@@ -294,6 +314,8 @@ impl From<&Point> for PointRecord {
             tau_c0: p.tau_c0,
             tau_window: p.tau_window,
             volume_fraction: p.volume_fraction,
+            start: p.start.into(),
+            energy: p.energy.into(),
         }
     }
 }
@@ -344,7 +366,7 @@ pub fn analyse(
     let data = FitData {
         alpha: cal.alpha.clone(),
         ed: ed.iter().map(|reps| reps.iter().map(|s| pick(s, "E")).collect()).collect::<anyhow::Result<_>>()?,
-        md: md.iter().map(|s| pick(s, "E")).collect::<anyhow::Result<_>>()?,
+        md: md.iter().map(|s| pick(s, cal.energy.md_column())).collect::<anyhow::Result<_>>()?,
     };
     let fit = fit(&data)?;
     let mean_over = |series: &[Series], col: &str| -> anyhow::Result<f64> {
@@ -383,6 +405,8 @@ pub fn analyse(
         md_max_excess: excess(&data.md),
         ed_max_excess_alpha1: one.map(|a| excess(&data.ed[a])),
         fit,
+        start: "shared",
+        energy: cal.energy.name(),
     })
 }
 

@@ -9,8 +9,8 @@ mod validate;
 
 pub use model::Scene;
 pub use sections::{
-    Calibrate, EdSection, EngineKind, Init, LammpsSection, LiggghtsSection, Limits, MdSection, Observe, Output, Param,
-    Spacing, Stop, StopAt, Trajectory, TrajectoryFormat, DEFAULT_CLUSTER_GAP,
+    Calibrate, CalibrateEnergy, EdSection, EngineKind, Init, LammpsSection, LiggghtsSection, Limits, MdSection,
+    Observe, Output, Param, Spacing, Stop, StopAt, Trajectory, TrajectoryFormat, DEFAULT_CLUSTER_GAP,
 };
 pub use sweep::Case;
 pub use validate::{

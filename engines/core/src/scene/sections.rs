@@ -127,6 +127,43 @@ pub struct Calibrate {
     /// Further restitutions to calibrate at (the scene's own comes first).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub restitution: Vec<f64>,
+    /// The MD energy ED's `E` is fitted to: `E` (kinetic, the default) or
+    /// `E_total` (kinetic plus the springs' elastic energy).
+    #[serde(default, skip_serializing_if = "CalibrateEnergy::is_kinetic")]
+    pub energy: CalibrateEnergy,
+}
+
+/// `[calibrate] energy`: which MD column `calibrate` fits on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CalibrateEnergy {
+    /// `E = K/K(0)`.
+    #[default]
+    Kinetic,
+    /// `E_total = (K + U)/K(0)`.
+    Total,
+}
+
+impl CalibrateEnergy {
+    fn is_kinetic(&self) -> bool {
+        *self == CalibrateEnergy::Kinetic
+    }
+
+    /// The word of the scene key and of `calibration.csv`.
+    pub fn name(self) -> &'static str {
+        match self {
+            CalibrateEnergy::Kinetic => "kinetic",
+            CalibrateEnergy::Total => "total",
+        }
+    }
+
+    /// The `md.csv` column fitted on.
+    pub fn md_column(self) -> &'static str {
+        match self {
+            CalibrateEnergy::Kinetic => "E",
+            CalibrateEnergy::Total => "E_total",
+        }
+    }
 }
 
 fn default_alpha() -> Vec<f64> {
@@ -137,7 +174,13 @@ fn default_alpha() -> Vec<f64> {
 }
 impl Default for Calibrate {
     fn default() -> Self {
-        Self { alpha: default_alpha(), tau_window: None, volume_fraction: Vec::new(), restitution: Vec::new() }
+        Self {
+            alpha: default_alpha(),
+            tau_window: None,
+            volume_fraction: Vec::new(),
+            restitution: Vec::new(),
+            energy: CalibrateEnergy::Kinetic,
+        }
     }
 }
 
