@@ -566,12 +566,35 @@ fn left_section(run: &RunData, cases: &[&CaseData], at: &Where, findings: &mut V
          replicas of that maximum, {BOOTS} resamples). The J checks use the window means (docs/physics.md, \
          \"The J expansion's error against N\"): unlike the maximum they are not pushed up by their own noise."
     ));
+    // Say where there is no J check, and why.
+    let mut none = Vec::new();
+    for c in cases {
+        let reps =
+            analysis::replica_deviations(c.engine("ed").expect("filtered"), &*theory.j(c.ed_tau_c0, Psi::ThirdOrder)?);
+        if let Err(why) = jcheck::check(&jcheck_setting(run, c), &reps) {
+            none.push(format!("τ_c(0) = {}: {why}", fmt_tc(c.ed_tau_c0)));
+        }
+    }
+    if !none.is_empty() {
+        s.para(format!("No ED-against-J check where the measured error does not reach: {}.", none.join("; ")));
+    }
     findings.push(format!(
         "{}ED (TC model) against the third-order J solution: largest deviation {}.",
         prefix,
         worst_text.join(", ")
     ));
     Ok(s)
+}
+
+/// What the J check of case `c` depends on.
+fn jcheck_setting(run: &RunData, c: &CaseData) -> jcheck::Setting {
+    jcheck::Setting {
+        dim: run.scene.dim,
+        particles: run.scene.particles,
+        volume_fraction: run.scene.volume_fraction,
+        restitution: run.scene.restitution,
+        tau_c0: c.ed_tau_c0,
+    }
 }
 
 /// Bootstrap resamples of the largest deviation in the window table.
@@ -789,13 +812,7 @@ pub fn scene_checks(run: &RunData) -> anyhow::Result<Vec<GateResult>> {
         // error at this N (hardsoft_checks::jcheck). No check where the
         // measurements do not reach (another ν, r, dimension, τ_c(0) or N).
         if let Some(e) = c.engine("ed").filter(|_| c.ed_tau_c0 > 0.0) {
-            let setting = jcheck::Setting {
-                dim: run.scene.dim,
-                particles: run.scene.particles,
-                volume_fraction: run.scene.volume_fraction,
-                restitution: run.scene.restitution,
-                tau_c0: c.ed_tau_c0,
-            };
+            let setting = jcheck_setting(run, c);
             if jcheck::not_calibrated(&setting).is_none() {
                 let reps = analysis::replica_deviations(e, &*theory.j(c.ed_tau_c0, Psi::ThirdOrder)?);
                 if let Ok(jc) = jcheck::check(&setting, &reps) {
