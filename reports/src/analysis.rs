@@ -95,6 +95,15 @@ pub fn effective_tau_c0(s: &EngineData, lo: f64, hi: f64) -> Option<f64> {
 /// (the statistics module's, at the path the report modules use).
 pub use hardsoft_series::stats::log_slope;
 
+/// Each replica's `(τ, E/E_J − 1)` series (the statistics of
+/// `hardsoft_checks::jcheck` read these).
+pub fn replica_deviations(s: &EngineData, j: &JSolution) -> Vec<(Vec<f64>, Vec<f64>)> {
+    s.replicas
+        .iter()
+        .filter_map(|r| Some(hardsoft_checks::jcheck::deviations(r.col("tau").ok()?, r.col("E").ok()?, j)))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -136,13 +145,4 @@ mod tests {
         let (t, q, _) = peak(&s);
         assert!(q > 1.5 && t > 1.0 && t < 4.0, "peak {q} at {t}");
     }
-}
-
-/// Each replica's `(τ, E/E_J − 1)` series (the statistics of
-/// `hardsoft_checks::jcheck` read these).
-pub fn replica_deviations(s: &EngineData, j: &JSolution) -> Vec<(Vec<f64>, Vec<f64>)> {
-    s.replicas
-        .iter()
-        .filter_map(|r| Some(hardsoft_checks::jcheck::deviations(r.col("tau").ok()?, r.col("E").ok()?, j)))
-        .collect()
 }
