@@ -21,9 +21,12 @@ fn small() -> String {
     )
 }
 
-/// 3D at r = 0.5, τ_c(0) = 0.3: its report's check of ED against the J
-/// equation fails (measured 0.100 against the 0.0284 measured at r = 0.99),
-/// a finding of the report.
+/// 3D at r = 0.5, ED and MD at τ_c(0) = 0.01: the report's check of the
+/// paper's finding (ED further above E_τ than MD at the same t_c) fails, a
+/// finding of the report: at so short a contact time the two peaks differ
+/// by −0.012 against the 0.10 that 3 standard errors of 2 replicas ask.
+/// (The ED-against-J check does not apply at r = 0.5: the measured error
+/// behind it is for r = 0.99.)
 fn strong_dissipation() -> String {
     common::scene(
         3,
@@ -31,7 +34,8 @@ fn strong_dissipation() -> String {
         0.25,
         0.5,
         4,
-        "[init]\nthermalize_collisions = 20\n[stop]\ntau = 5.0\n[ed]\ntau_c0 = 0.3\n[output]\nsamples = 20\n",
+        "engines = [\"ed\", \"md\"]\nreplicas = 2\n[init]\nthermalize_collisions = 20\n[stop]\ntau = 1.0\n\
+         [ed]\ntau_c0 = 0.01\n[md]\ntau_c0 = 0.01\nsteps_per_contact = 20\n[output]\nsamples = 20\n",
     )
 }
 
