@@ -205,8 +205,8 @@ pub struct Expected {
     pub chi2_reduced: f64,
 }
 
-/// Exact comparison of table constants (the τ_c(0) of a scene and of the
-/// table are both written as decimals).
+/// Equality of two τ_c(0) to round-off (a scene's and the table's are
+/// both written as decimals, but may reach here through arithmetic).
 fn same(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
 }
