@@ -10,6 +10,7 @@
 //! - [`stability`]: the integrator's own single-contact stability limit.
 //! - [`check_step`]: the step guard of a run beyond that limit (binary
 //!   collisions at the step must not gain energy).
+//! - [`prepare`]: the soft-thermalized start (`[md] start`).
 //! - [`binary`]: one binary collision with the same integrator and step,
 //!   for effective restitution and contact duration (clamp, tests).
 
@@ -17,6 +18,7 @@ pub mod binary;
 pub mod engine;
 pub mod law;
 mod neighbour;
+pub mod prepare;
 pub mod stability;
 mod step_guard;
 mod team;
@@ -24,5 +26,6 @@ mod team;
 pub use binary::{binary_collision, effective_contact, phase_sweep, BinaryCollision, CollisionOutcome, PhaseSweep};
 pub use engine::{MdConfig, MdEngine, TIME_SLACK};
 pub use law::ContactLaw;
+pub use prepare::{soft_thermalize, SoftStart};
 pub use stability::stability_limit;
 pub use step_guard::check_step;

@@ -137,7 +137,7 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
             let engine = make()?;
             columns.start(&engine);
             let mut header: Vec<&str> = BASE_COLUMNS.to_vec();
-            header.extend_from_slice(&["kinetic_energy", "collisions", "momentum_per_particle"]);
+            header.extend_from_slice(&ENGINE_COLUMNS);
             header.extend(columns.names());
             let p = Progress {
                 next: 0,
@@ -250,4 +250,7 @@ pub fn sample_series<const D: usize, E: Engine<D> + Checkpoint, C: Columns<E>>(
 }
 
 /// An engine's summary, its series, and the error that stopped it, if any.
+/// The columns every engine of ours writes after the base columns.
+pub const ENGINE_COLUMNS: [&str; 3] = ["kinetic_energy", "collisions", "momentum_per_particle"];
+
 pub type EngineRun = anyhow::Result<(hardsoft_series::summary::EngineSummary, Table, Option<EngineError>)>;

@@ -4,12 +4,12 @@
 
 use crate::checkpoint::Task;
 use crate::driver::{sample_series, Columns, EngineRun, Sampled};
-use hardsoft_core::scene::EngineKind;
+use hardsoft_core::scene::{EngineKind, MdStart};
 use hardsoft_core::{CheckpointError, Dec, Enc, Engine, Scene, State};
 use hardsoft_md::{effective_contact, MdEngine};
 use hardsoft_series::summary::EngineSummary;
 use hardsoft_series::Cell;
-use hardsoft_series::Grid;
+use hardsoft_series::{Grid, MD_START_STATE_FILE};
 use serde_json::json;
 use std::path::Path;
 
@@ -121,4 +121,63 @@ pub fn run_md<const D: usize>(
         summary.extra.insert("clamp_effective".into(), effective);
     }
     Ok((summary, table, error))
+}
+
+/// The start of the soft spheres, LAMMPS and LIGGGHTS of one case and
+/// replica with `[md] start = "soft-thermalized"`: the shared `state` run
+/// elastically for `[init] thermalize_collisions` contacts per particle
+/// ([`hardsoft_md::soft_thermalize`]), written to `dir/md_start_state.txt`.
+pub struct MdStartState<const D: usize> {
+    pub state: State<D>,
+    pub sha256: String,
+    /// What goes into the engines' `summary.json` entries as `start`.
+    pub record: serde_json::Value,
+}
+
+/// The outcome of an engine whose soft-thermalized start could not be made
+/// (the elastic run stopped on a guard): no rows, the diagnosis as its error.
+pub fn failed_start(kind: EngineKind, e: hardsoft_core::EngineError) -> crate::driver::EngineRun {
+    let header: Vec<&str> = match kind {
+        EngineKind::Md => {
+            let mut h = hardsoft_series::BASE_COLUMNS.to_vec();
+            h.extend_from_slice(&crate::driver::ENGINE_COLUMNS);
+            h.extend(<MdColumns as Columns<MdEngine<3>>>::names(&MdColumns { k0: f64::NAN }));
+            h
+        }
+        _ => hardsoft_reference::COLUMNS.to_vec(),
+    };
+    let table = hardsoft_series::Table::new(&header);
+    let error = match e {
+        hardsoft_core::EngineError::Unphysical { time, detail } => hardsoft_core::EngineError::Unphysical {
+            time,
+            detail: format!("in the elastic soft-sphere run of the soft-thermalized start: {detail}"),
+        },
+        other => other,
+    };
+    Ok((EngineSummary::new(&table, json!({})), table, Some(error)))
+}
+
+/// Makes the soft-thermalized start in `dir` (the same bits on every call:
+/// a resumed run or a shard remakes the same file).
+pub fn soft_start<const D: usize>(scene: &Scene, state: &State<D>, dir: &Path) -> anyhow::Result<MdStartState<D>> {
+    let config = scene.md_config()?;
+    let contacts = scene.collisions_total(scene.init.thermalize_collisions);
+    let s = hardsoft_md::soft_thermalize(state, config, contacts, scene.temperature)?;
+    let text = s.state.to_text();
+    hardsoft_series::write_atomic(&dir.join(MD_START_STATE_FILE), text.as_bytes())?;
+    let sha256 = hardsoft_core::state::sha256_hex(text.as_bytes());
+    let record = json!({
+        "kind": MdStart::SoftThermalized.name(),
+        "file": MD_START_STATE_FILE,
+        "sha256": sha256,
+        "from_initial_state": "initial_state.txt (the shared state; ED starts from it)",
+        "elastic_contact_time": s.contact_time,
+        "elastic_contacts_begun": s.contacts_begun,
+        "elastic_steps": s.steps,
+        "elastic_time": s.time,
+        "velocity_rescale": s.rescale,
+        "elastic_over_kinetic": s.elastic_over_kinetic,
+        "contacts_per_particle": s.contacts_per_particle,
+    });
+    Ok(MdStartState { state: s.state, sha256, record })
 }

@@ -10,7 +10,7 @@ use crate::shard::{task_key, Deal, Selection, Shard};
 use crate::state::{obtain_state_from, StateSource};
 use anyhow::{bail, Context};
 use hardsoft_core::scene::Case;
-use hardsoft_core::scene::EngineKind;
+use hardsoft_core::scene::{EngineKind, MdStart};
 use hardsoft_core::{Enc, Scene, State};
 use hardsoft_reference::{self as reference, ReferenceCode};
 use hardsoft_series::provenance::{
@@ -440,11 +440,11 @@ fn run_case<const D: usize>(
             let start = starts[k].as_ref().expect("the state of a selected replica is made");
             let dir = replica_dir(case_dir, m, k);
             std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-            let recorded = |code: ReferenceCode| {
+            let recorded = |code: ReferenceCode, sha: &str| {
                 if opts.rerun_references {
                     return None;
                 }
-                recording(name, scene, code)?.run(label, k, &start.sha)
+                recording(name, scene, code)?.run(label, k, sha)
             };
             let r = run_engines::<D>(
                 &case.scene,
@@ -454,6 +454,7 @@ fn run_case<const D: usize>(
                 opts.progress && m == 1,
                 opts.break_tc_rule,
                 &recorded,
+                &start.sha,
                 &Tasks { ck, selection, case: ci, replica: k },
             );
             pb.inc(1);
@@ -604,10 +605,14 @@ fn run_engines<const D: usize>(
     dir: &Path,
     progress: bool,
     break_tc_rule: bool,
-    recorded: &dyn Fn(ReferenceCode) -> Option<hardsoft_reference::recorded::RecordedRun>,
+    recorded: &dyn Fn(ReferenceCode, &str) -> Option<hardsoft_reference::recorded::RecordedRun>,
+    shared_sha: &str,
     tasks: &Tasks,
 ) -> anyhow::Result<Vec<EngineOutcome>> {
     let mut out = Vec::new();
+    // With `[md] start = "soft-thermalized"`, made once when the first
+    // engine that starts from it runs (the same bits when remade).
+    let mut soft: Option<Result<crate::md::MdStartState<D>, hardsoft_core::EngineError>> = None;
     for kind in &scene.engines {
         let Some(mut task) = tasks.task(*kind) else { continue };
         let finished = task.finished(|d| {
@@ -626,17 +631,46 @@ fn run_engines<const D: usize>(
         }
         task.check_stop()?;
         let t = Instant::now();
+        let soft_start = *kind != EngineKind::Ed && scene.md.start == MdStart::SoftThermalized;
+        if soft_start && soft.is_none() {
+            // A guard's stop of the elastic run is the engine's failure
+            // (kept in summary.json, as a stop of the run itself would be).
+            soft = Some(match crate::md::soft_start::<D>(scene, state, dir) {
+                Ok(s) => Ok(s),
+                Err(e) => Err(e.downcast::<hardsoft_core::EngineError>()?),
+            });
+        }
+        let from = soft.as_ref().filter(|_| soft_start);
+        let made = match from {
+            Some(Ok(s)) => Some(s),
+            Some(Err(e)) => {
+                let (summary, table, error) = crate::md::failed_start(*kind, e.clone())?;
+                let error = error.map(|e| e.to_string());
+                out.push(EngineOutcome {
+                    kind: *kind,
+                    summary: EngineSummary { error: error.clone(), status: Status::Failed, ..summary },
+                    table,
+                    error,
+                });
+                continue;
+            }
+            None => None,
+        };
+        let (md_state, sha) = made.map_or((state, shared_sha), |s| (&s.state, s.sha256.as_str()));
         let (mut summary, table, error) = match kind {
             EngineKind::Ed => run_ed::<D>(scene, state, grid, dir, progress, break_tc_rule, &mut task)?,
-            EngineKind::Md => crate::md::run_md::<D>(scene, state, grid, dir, progress, &mut task)?,
+            EngineKind::Md => crate::md::run_md::<D>(scene, md_state, grid, dir, progress, &mut task)?,
             EngineKind::Lammps | EngineKind::Liggghts => {
                 let code = ReferenceCode::from_engine(*kind).expect("a reference engine");
-                match recorded(code) {
+                match recorded(code, sha) {
                     Some(rec) => recorded_reference(code, rec, dir)?,
-                    None => run_reference::<D>(code, scene, state, dir)?,
+                    None => run_reference::<D>(code, scene, md_state, dir)?,
                 }
             }
         };
+        if let Some(s) = made {
+            summary.extra.insert("start".into(), s.record.clone());
+        }
         summary.wall_s = Some(t.elapsed().as_secs_f64());
         summary.status = Status::from_failed(error.is_some());
         let error = error.map(|e| e.to_string());

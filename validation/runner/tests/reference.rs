@@ -408,7 +408,12 @@ fn cases() -> Vec<Case> {
 /// with our MD at each sample; returns the largest relative difference
 /// per case up to `upto` collisions per particle (ours).
 fn compare<const D: usize>(scene: &Scene, tag: &str, upto: f64, tolerance: f64) {
-    let s = state::<D>(scene);
+    compare_from::<D>(scene, &state::<D>(scene), tag, upto, tolerance);
+}
+
+/// [`compare`] from the state `s`.
+fn compare_from<const D: usize>(scene: &Scene, s: &State<D>, tag: &str, upto: f64, tolerance: f64) {
+    let s = s.clone();
     let mut ours: Option<Vec<(u64, f64, f64, f64)>> = None;
     let mut report = Vec::new();
     for case in cases() {
@@ -492,6 +497,24 @@ fn trajectories_3d_agree_with_our_md() {
 #[test]
 fn trajectories_2d_agree_with_our_md() {
     compare::<2>(&scene_2d(), "2D", 6.0, TRAJECTORY_TOLERANCE);
+}
+
+/// From the soft-thermalized start (`[md] start = "soft-thermalized"`:
+/// contacts open at t = 0, each code computes its first forces from the
+/// overlaps of the data file) the codes follow our MD as closely as from the
+/// shared start; same tolerance and reason as above.
+#[test]
+fn trajectories_from_a_soft_thermalized_start_agree_with_our_md() {
+    fn soft<const D: usize>(scene: &Scene) -> State<D> {
+        let contacts = scene.collisions_total(scene.init.thermalize_collisions);
+        let s = hardsoft_md::soft_thermalize(&state::<D>(scene), scene.md_config().unwrap(), contacts, 1.0).unwrap();
+        assert!(s.contacts_per_particle > 0.0, "contacts open at the start");
+        s.state
+    }
+    let s3 = scene_3d();
+    compare_from::<3>(&s3, &soft::<3>(&s3), "3D soft start", 6.0, TRAJECTORY_TOLERANCE);
+    let s2 = scene_2d();
+    compare_from::<2>(&s2, &soft::<2>(&s2), "2D soft start", 6.0, TRAJECTORY_TOLERANCE);
 }
 
 /// How the difference grows beyond the gated range (about 18 collisions per

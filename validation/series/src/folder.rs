@@ -10,6 +10,9 @@ pub const BASE_COLUMNS: [&str; 5] = ["t", "tau", "E", "fc", "collisions_per_part
 
 /// The shared initial state of a run (or of replica 0 of several).
 pub const STATE_FILE: &str = "initial_state.txt";
+/// The soft spheres' own start (`[md] start = "soft-thermalized"`), in the
+/// folder of each case and replica: MD, LAMMPS and LIGGGHTS start from it.
+pub const MD_START_STATE_FILE: &str = "md_start_state.txt";
 
 pub const CLUSTER_COLUMNS: [&str; 9] =
     ["t", "tau", "n_clusters", "M1", "M2", "M1_reduced", "M2_reduced", "m_x", "largest"];

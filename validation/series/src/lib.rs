@@ -18,7 +18,7 @@ pub mod stats;
 pub mod summary;
 
 pub use checks::GateResult;
-pub use folder::{mean_table, BASE_COLUMNS, STATE_FILE};
+pub use folder::{mean_table, BASE_COLUMNS, MD_START_STATE_FILE, STATE_FILE};
 pub use grid::{sampling_grid, snapshot_times, trajectory_times, with_snapshot_times, Grid};
 pub use lock::FolderLock;
 pub use output::{num, write_atomic, write_json, Cell, Table};

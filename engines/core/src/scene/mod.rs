@@ -10,7 +10,8 @@ mod validate;
 pub use model::Scene;
 pub use sections::{
     Calibrate, CalibrateEnergy, EdSection, EngineKind, Init, LammpsSection, LiggghtsSection, Limits, MdSection,
-    Observe, Output, Param, Spacing, Stop, StopAt, Trajectory, TrajectoryFormat, DEFAULT_CLUSTER_GAP,
+    MdStart, Observe, OneOrList, Output, Param, Spacing, Stop, StopAt, Trajectory, TrajectoryFormat,
+    DEFAULT_CLUSTER_GAP,
 };
 pub use sweep::Case;
 pub use validate::{

@@ -128,9 +128,65 @@ pub struct Calibrate {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub restitution: Vec<f64>,
     /// The MD energy ED's `E` is fitted to: `E` (kinetic, the default) or
-    /// `E_total` (kinetic plus the springs' elastic energy).
-    #[serde(default, skip_serializing_if = "CalibrateEnergy::is_kinetic")]
-    pub energy: CalibrateEnergy,
+    /// `E_total` (kinetic plus the springs' elastic energy); a list fits
+    /// each, from the same runs.
+    #[serde(default, skip_serializing_if = "OneOrList::is_default")]
+    pub energy: OneOrList<CalibrateEnergy>,
+    /// The MD starts to calibrate, each its own MD runs against the same
+    /// ED runs; default: the scene's own `[md] start`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<OneOrList<MdStart>>,
+}
+
+/// A key that takes one value or a list of them (written back as it was
+/// given in kind: one value as a value).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct OneOrList<T>(pub Vec<T>);
+
+impl<T: Default + PartialEq> OneOrList<T> {
+    fn is_default(&self) -> bool {
+        self.0.len() == 1 && self.0[0] == T::default()
+    }
+}
+
+impl<T: Default> Default for OneOrList<T> {
+    fn default() -> Self {
+        Self(vec![T::default()])
+    }
+}
+
+impl<T: Serialize> Serialize for OneOrList<T> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self.0.as_slice() {
+            [one] => one.serialize(s),
+            many => many.serialize(s),
+        }
+    }
+}
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for OneOrList<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        // By hand rather than an untagged enum, so that a wrong word keeps
+        // serde's "unknown variant …, expected …" message.
+        struct Visit<T>(std::marker::PhantomData<T>);
+        impl<'de, T: Deserialize<'de>> serde::de::Visitor<'de> for Visit<T> {
+            type Value = OneOrList<T>;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a word or a list of words")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                T::deserialize(serde::de::value::StrDeserializer::new(v)).map(|t| OneOrList(vec![t]))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+                let mut v = Vec::new();
+                while let Some(t) = seq.next_element()? {
+                    v.push(t);
+                }
+                Ok(OneOrList(v))
+            }
+        }
+        d.deserialize_any(Visit(std::marker::PhantomData))
+    }
 }
 
 /// `[calibrate] energy`: which MD column `calibrate` fits on.
@@ -145,10 +201,6 @@ pub enum CalibrateEnergy {
 }
 
 impl CalibrateEnergy {
-    fn is_kinetic(&self) -> bool {
-        *self == CalibrateEnergy::Kinetic
-    }
-
     /// The word of the scene key and of `calibration.csv`.
     pub fn name(self) -> &'static str {
         match self {
@@ -179,7 +231,8 @@ impl Default for Calibrate {
             tau_window: None,
             volume_fraction: Vec::new(),
             restitution: Vec::new(),
-            energy: CalibrateEnergy::Kinetic,
+            energy: OneOrList::default(),
+            start: None,
         }
     }
 }
@@ -334,13 +387,61 @@ pub struct MdSection {
     /// Largest overlap, in σ, before a run is stopped as unphysical.
     #[serde(default = "default_max_overlap")]
     pub max_overlap: f64,
+    /// Where the soft spheres (and LAMMPS, LIGGGHTS) start: the shared
+    /// hard-sphere state, or that state thermalized as soft spheres.
+    #[serde(default, skip_serializing_if = "MdStart::is_shared")]
+    pub start: MdStart,
 }
 fn default_max_overlap() -> f64 {
     0.5
 }
 impl Default for MdSection {
     fn default() -> Self {
-        Self { contact_time: None, tau_c0: None, steps_per_contact: None, dt: None, clamp: false, max_overlap: 0.5 }
+        Self {
+            contact_time: None,
+            tau_c0: None,
+            steps_per_contact: None,
+            dt: None,
+            clamp: false,
+            max_overlap: 0.5,
+            start: MdStart::Shared,
+        }
+    }
+}
+
+/// `[md] start`: the soft spheres' initial state.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MdStart {
+    /// The shared initial state of every engine (no overlaps at t = 0).
+    #[default]
+    Shared,
+    /// The shared state run elastically as soft spheres (r = 1, the same
+    /// spring constant k) for `[init] thermalize_collisions` contacts per
+    /// particle and rescaled to the scene's temperature: contacts are open
+    /// at t = 0, as in a gas prepared by a DEM user.
+    SoftThermalized,
+}
+
+impl MdStart {
+    pub fn is_shared(&self) -> bool {
+        *self == MdStart::Shared
+    }
+
+    /// The word of the scene key and of `calibration.csv`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MdStart::Shared => "shared",
+            MdStart::SoftThermalized => "soft-thermalized",
+        }
+    }
+
+    /// The folder of a calibration point's MD runs with this start.
+    pub fn md_dir_name(self) -> &'static str {
+        match self {
+            MdStart::Shared => "md",
+            MdStart::SoftThermalized => "md-soft-thermalized",
+        }
     }
 }
 

@@ -268,6 +268,14 @@ impl Scene {
         if !m.max_overlap.is_finite() || m.max_overlap <= 0.0 || m.max_overlap >= 1.0 {
             return Err(invalid("md.max_overlap", m.max_overlap, "must lie in (0, 1) (a fraction of σ)"));
         }
+        if !m.start.is_shared() && !needs_md {
+            return Err(invalid(
+                "md.start",
+                format!("\"{}\"", m.start.name()),
+                "starts the soft spheres, LAMMPS and LIGGGHTS, and the scene runs none of them (ED always starts \
+                 from the shared state); use \"shared\" or add an engine",
+            ));
+        }
         if needs_md {
             if m.contact_time.is_none() && m.tau_c0.is_none() {
                 return Err(invalid(
@@ -314,6 +322,22 @@ impl Scene {
         if let Some([lo, hi]) = c.tau_window {
             if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && hi > lo) {
                 return Err(invalid("calibrate.tau_window", list(&[lo, hi]), "must be [lo, hi] with 0 <= lo < hi"));
+            }
+        }
+        for (field, n) in
+            [("calibrate.energy", c.energy.0.len()), ("calibrate.start", c.start.as_ref().map_or(1, |s| s.0.len()))]
+        {
+            if n == 0 {
+                return Err(invalid(field, "[]", "must name at least one"));
+            }
+        }
+        let duplicate = |v: &[&str]| v.iter().enumerate().any(|(i, a)| v[..i].contains(a));
+        if duplicate(&c.energy.0.iter().map(|e| e.name()).collect::<Vec<_>>()) {
+            return Err(invalid("calibrate.energy", format!("{:?}", c.energy.0), "must name each energy once"));
+        }
+        if let Some(starts) = &c.start {
+            if duplicate(&starts.0.iter().map(|e| e.name()).collect::<Vec<_>>()) {
+                return Err(invalid("calibrate.start", format!("{:?}", starts.0), "must name each start once"));
             }
         }
         if self.replicas < 4 {
