@@ -681,10 +681,11 @@ fn real_main() -> anyhow::Result<bool> {
             }
             let (name, scene) = scenes::load_with(&scene, &sets.set)?;
             let out = out.unwrap_or_else(|| calibrate::default_out(&name));
-            let points = calibrate::calibrate(&name, &scene, &out, force, !quiet)?;
-            print!("{}", calibrate::describe(&points));
+            let done = calibrate::calibrate(&name, &scene, &out, force, !quiet)?;
+            print!("{}", calibrate::describe(&done.points, &done.skipped));
             println!("wrote {}", out.join("calibration.csv").display());
-            Ok(!strict || points.iter().all(|p| !p.fit.at_grid_edge && p.fit.alpha.is_finite()))
+            let fitted = done.points.iter().all(|p| !p.fit.at_grid_edge && p.fit.alpha.is_finite());
+            Ok(!strict || (fitted && done.skipped.is_empty()))
         }
         Command::Report {
             scene,

@@ -3,40 +3,17 @@
 //! ([`hardsoft_checks::calibration`]).
 
 use crate::commands::shards::{run_share, Planned, SharePlan};
-use anyhow::Context;
+use anyhow::{bail, Context};
 pub use hardsoft_checks::calibration::describe;
-use hardsoft_checks::calibration::{self, CalibrationRecord, Point, PointRecord, COLUMNS};
-use hardsoft_core::scene::{Calibrate, EngineKind, Param};
+use hardsoft_checks::calibration::{self, CalibrationRecord, Point, PointRecord, Skipped, COLUMNS};
+use hardsoft_checks::calibration_layout::{self as layout, PlannedRun};
+use hardsoft_core::scene::Calibrate;
 use hardsoft_core::Scene;
-use hardsoft_reports::data::finished_run_of;
+use hardsoft_reports::data::{failed_run_of, finished_run_of};
 use hardsoft_runner::run::{self, RunOptions};
 use hardsoft_runner::shard::Shard;
 use hardsoft_series::{write_record, Cell, Table};
 use std::path::{Path, PathBuf};
-
-/// The calibration's points: the scene's own (ν, r), then each further
-/// volume fraction at its r, and each further restitution at its ν.
-fn grid(scene: &Scene, cal: &Calibrate) -> Vec<(f64, f64)> {
-    let nus: Vec<f64> = std::iter::once(scene.volume_fraction).chain(cal.volume_fraction.iter().copied()).collect();
-    let rs: Vec<f64> = std::iter::once(scene.restitution).chain(cal.restitution.iter().copied()).collect();
-    let mut grid = Vec::new();
-    for &nu in &nus {
-        grid.push((nu, scene.restitution));
-    }
-    for &r in rs.iter().skip(1) {
-        grid.push((scene.volume_fraction, r));
-    }
-    grid
-}
-
-/// The scene of one point and its folder under `out`.
-fn point(scene: &Scene, (nu, r): (f64, f64), out: &Path) -> (Scene, PathBuf) {
-    let mut sub = scene.clone();
-    sub.volume_fraction = nu;
-    sub.restitution = r;
-    sub.calibrate = None;
-    (sub, out.join(format!("nu{nu}-r{r}")))
-}
 
 /// The scene's calibration settings, checked.
 fn settings(scene: &Scene) -> anyhow::Result<Calibrate> {
@@ -47,30 +24,8 @@ fn settings(scene: &Scene) -> anyhow::Result<Calibrate> {
     Ok(cal)
 }
 
-/// The runs of one point: the MD sweep of contact times, then per MD case
-/// the ED `α` grid (its scene, the MD case's scene and folder).
-struct PointRuns {
-    md: Planned,
-    eds: Vec<(Planned, Scene, PathBuf)>,
-}
-
-fn point_runs(name: &str, scene: &Scene, cal: &Calibrate, dir: &Path) -> PointRuns {
-    let mut md_scene = scene.clone();
-    md_scene.engines = vec![EngineKind::Md];
-    let md_dir = dir.join("md");
-    let te0 = scene.enskog_time0();
-    let mut eds = Vec::new();
-    for case in md_scene.cases() {
-        let case_dir = if md_scene.is_sweep() { md_dir.join(&case.label) } else { md_dir.clone() };
-        let tc = case.scene.md_contact_time().expect("validated: [md] contact time");
-        let mut ed_scene = case.scene.clone();
-        ed_scene.engines = vec![EngineKind::Ed];
-        ed_scene.ed.tau_c0 = None;
-        ed_scene.ed.contact_time = Some(Param::Many(cal.alpha.iter().map(|a| a * tc).collect()));
-        let ed_dir = dir.join(format!("ed-tau_c0-{}", tc / te0));
-        eds.push((Planned { name: name.to_string(), scene: ed_scene, dir: ed_dir }, case.scene.clone(), case_dir));
-    }
-    PointRuns { md: Planned { name: name.to_string(), scene: md_scene, dir: md_dir }, eds }
+fn planned(name: &str, r: PlannedRun) -> Planned {
+    Planned { name: name.to_string(), scene: r.scene, dir: r.dir }
 }
 
 /// The default output folder of the calibration of the scene `name`.
@@ -87,11 +42,9 @@ pub fn share_plan(spec: &str, sets: &[String], out: Option<&Path>) -> anyhow::Re
     let out = out.map_or_else(|| default_out(&name), Path::to_path_buf);
     let cal = settings(&scene)?;
     let mut runs = Vec::new();
-    for p in grid(&scene, &cal) {
-        let (sub, dir) = point(&scene, p, &out);
-        let point = point_runs(&name, &sub, &cal, &dir);
-        runs.push(point.md);
-        runs.extend(point.eds.into_iter().map(|(ed, _, _)| ed));
+    for (_, point) in layout::plan(&scene, &cal, &out) {
+        runs.extend(point.mds.into_iter().map(|(_, md)| planned(&name, md)));
+        runs.extend(point.eds.into_iter().map(|e| planned(&name, e.ed)));
     }
     let args = sets.iter().flat_map(|s| ["--set".to_string(), s.clone()]).collect();
     Ok(SharePlan { command: "calibrate", spec: spec.to_string(), out, runs, args })
@@ -114,7 +67,7 @@ pub fn calibrate_share(
 /// `calibration.csv` and `calibration.json` into `out`. Runs already
 /// finished in `out` (of the same scene: a merge of shards, or an earlier
 /// calibration) are fitted as they are.
-pub fn calibrate(name: &str, scene: &Scene, out: &Path, force: bool, progress: bool) -> anyhow::Result<Vec<Point>> {
+pub fn calibrate(name: &str, scene: &Scene, out: &Path, force: bool, progress: bool) -> anyhow::Result<Calibrated> {
     let cal = settings(scene)?;
     if out.join("calibration.csv").exists() && !force {
         return Err(hardsoft_series::refuse(format_args!(
@@ -125,14 +78,31 @@ pub fn calibrate(name: &str, scene: &Scene, out: &Path, force: bool, progress: b
     // One command at a time in the folder (it creates it).
     let _lock = hardsoft_series::FolderLock::take(out)?;
     let mut points = Vec::new();
-    for p in grid(scene, &cal) {
-        let (sub, dir) = point(scene, p, out);
-        let runs = point_runs(name, &sub, &cal, &dir);
-        ensure(&runs.md, progress)?;
-        for (ed, case_scene, case_dir) in &runs.eds {
-            ensure(ed, progress)?;
-            points.push(calibration::analyse(&sub, &cal, case_scene, case_dir, &ed.scene, &ed.dir)?);
+    let mut skipped = Vec::new();
+    for (sub, runs) in layout::plan(scene, &cal, out) {
+        let mut stopped = Vec::new();
+        for (start, md) in &runs.mds {
+            if let Some(why) = ensure(name, md, progress)? {
+                stopped.push(*start);
+                skipped.push(Skipped::new(&sub, start.name(), "md", why));
+            }
         }
+        for e in &runs.eds {
+            if let Some(why) = ensure(name, &e.ed, progress)? {
+                skipped.push(Skipped::new(&sub, "shared", "ed", why));
+                continue;
+            }
+            for (start, case_scene, case_dir) in e.md_cases.iter().filter(|c| !stopped.contains(&c.0)) {
+                for &energy in &cal.energy.0 {
+                    let how = (*start, energy);
+                    points.push(calibration::analyse(&sub, &cal, how, case_scene, case_dir, &e.ed.scene, &e.ed.dir)?);
+                }
+            }
+        }
+    }
+    if points.is_empty() {
+        let why = skipped.first().map_or(String::new(), |s: &Skipped| format!(": {}", s.reason));
+        bail!("no point of the calibration could be fitted{why}");
     }
     let mut t = Table::new(&COLUMNS);
     for p in &points {
@@ -172,16 +142,32 @@ pub fn calibrate(name: &str, scene: &Scene, out: &Path, force: bool, progress: b
         points: points.iter().map(PointRecord::from).collect(),
         replicas: scene.replicas,
         scene: name.to_string(),
+        skipped: skipped.clone(),
     };
     write_record(&out.join("calibration.json"), &record)?;
-    Ok(points)
+    Ok(Calibrated { points, skipped })
 }
 
-/// Runs `r` unless its folder holds a finished run of its scene.
-fn ensure(r: &Planned, progress: bool) -> anyhow::Result<()> {
+/// What `hardsoft calibrate` fitted, and the points it could not.
+pub struct Calibrated {
+    pub points: Vec<Point>,
+    pub skipped: Vec<Skipped>,
+}
+
+/// Runs `r` unless its folder holds a finished run of its scene; a run of
+/// the scene that a guard stopped (there or now: an unphysical soft-sphere
+/// overlap, an inelastic collapse) gives its diagnosis instead, since the
+/// point cannot be fitted and running it again stops the same way.
+fn ensure(name: &str, r: &PlannedRun, progress: bool) -> anyhow::Result<Option<String>> {
     if finished_run_of(&r.dir, &r.scene) {
-        return Ok(());
+        return Ok(None);
     }
-    run::run(&r.name, &r.scene, &RunOptions { force: true, progress, ..RunOptions::new(&r.dir) })?;
-    Ok(())
+    if let Some(why) = failed_run_of(&r.dir, &r.scene) {
+        return Ok(Some(why));
+    }
+    match run::run(name, &r.scene, &RunOptions { force: true, progress, ..RunOptions::new(&r.dir) }) {
+        Ok(_) => Ok(None),
+        Err(e) if hardsoft_series::refusal::is_guard_stop(&e) => Ok(Some(format!("{e:#}"))),
+        Err(e) => Err(e),
+    }
 }

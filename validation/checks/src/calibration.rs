@@ -21,7 +21,7 @@
 use anyhow::{bail, Context};
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::brent::BrentOpt;
-use hardsoft_core::scene::Calibrate;
+use hardsoft_core::scene::{Calibrate, CalibrateEnergy, MdStart};
 use hardsoft_core::Scene;
 use hardsoft_series::checks::nan_if_null;
 use hardsoft_series::{stats, Series};
@@ -217,7 +217,7 @@ pub struct Point {
     /// Largest `Ē/E_τ − 1` over the window.
     pub md_max_excess: f64,
     pub ed_max_excess_alpha1: Option<f64>,
-    /// The MD start (`shared`: the ED's initial state).
+    /// The MD start (`shared`: the ED's initial state; `soft-thermalized`).
     pub start: &'static str,
     /// The MD energy fitted on (`kinetic` or `total`).
     pub energy: &'static str,
@@ -235,6 +235,38 @@ pub struct CalibrationRecord {
     pub points: Vec<PointRecord>,
     pub replicas: usize,
     pub scene: String,
+    /// Points that could not be fitted (a run stopped by a guard).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub skipped: Vec<Skipped>,
+}
+
+/// A point of a calibration that could not be fitted, and why.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Skipped {
+    pub volume_fraction: f64,
+    pub restitution: f64,
+    /// The `[md]` contact times of the stopped run, as `τ_c(0)`.
+    pub tau_c0: Vec<f64>,
+    /// The MD start of the stopped run (`shared` for ED).
+    pub start: String,
+    /// The engine that stopped (`md` or `ed`).
+    pub engine: String,
+    /// Its diagnosis.
+    pub reason: String,
+}
+
+impl Skipped {
+    pub fn new(scene: &Scene, start: &str, engine: &str, reason: String) -> Self {
+        let te0 = scene.enskog_time0();
+        Self {
+            volume_fraction: scene.volume_fraction,
+            restitution: scene.restitution,
+            tau_c0: scene.cases().iter().filter_map(|c| c.scene.md_contact_time()).map(|t| t / te0).collect(),
+            start: start.into(),
+            engine: engine.into(),
+            reason,
+        }
+    }
 }
 
 impl CalibrationRecord {
@@ -325,12 +357,14 @@ pub fn replica_series(case_dir: &Path, replicas: usize, engine: &str) -> anyhow:
     (0..replicas).map(|k| Series::read(&case_dir.join(format!("replicas/{k}/{engine}.csv")))).collect()
 }
 
-/// Fits `α` for one `[md]` contact time: the MD replicas in `md_case_dir`
-/// against the ED sweep `ed_scene` over the `α` grid in `ed_dir`, paired by
-/// replica.
+/// Fits `α` for one `[md]` contact time, MD start and energy: the MD
+/// replicas in `md_case_dir` against the ED sweep `ed_scene` over the `α`
+/// grid in `ed_dir`, paired by replica.
+#[allow(clippy::too_many_arguments)]
 pub fn analyse(
     scene: &Scene,
     cal: &Calibrate,
+    (start, energy): (MdStart, CalibrateEnergy),
     case_scene: &Scene,
     md_case_dir: &Path,
     ed_scene: &Scene,
@@ -366,7 +400,7 @@ pub fn analyse(
     let data = FitData {
         alpha: cal.alpha.clone(),
         ed: ed.iter().map(|reps| reps.iter().map(|s| pick(s, "E")).collect()).collect::<anyhow::Result<_>>()?,
-        md: md.iter().map(|s| pick(s, cal.energy.md_column())).collect::<anyhow::Result<_>>()?,
+        md: md.iter().map(|s| pick(s, energy.md_column())).collect::<anyhow::Result<_>>()?,
     };
     let fit = fit(&data)?;
     let mean_over = |series: &[Series], col: &str| -> anyhow::Result<f64> {
@@ -405,13 +439,13 @@ pub fn analyse(
         md_max_excess: excess(&data.md),
         ed_max_excess_alpha1: one.map(|a| excess(&data.ed[a])),
         fit,
-        start: "shared",
-        energy: cal.energy.name(),
+        start: start.name(),
+        energy: energy.name(),
     })
 }
 
 /// The lines `hardsoft calibrate` prints.
-pub fn describe(points: &[Point]) -> String {
+pub fn describe(points: &[Point], skipped: &[Skipped]) -> String {
     let mut s =
         String::from("tau_c0     nu     r      alpha  [95 % interval]     MD multi-contact  ED TC-elastic (alpha=1)\n");
     for p in points {
@@ -426,6 +460,12 @@ pub fn describe(points: &[Point]) -> String {
             if p.fit.at_grid_edge { " (at the grid edge: widen calibrate.alpha)" } else { "" },
             p.md_multi_contact_fraction,
             p.ed_tc_elastic_fraction_alpha1.map(|x| format!("{x:.4}")).unwrap_or_else(|| "-".into()),
+        ));
+    }
+    for k in skipped {
+        s.push_str(&format!(
+            "not fitted: nu = {}, r = {}, tau_c0 = {:?}, {} start: {} stopped: {}\n",
+            k.volume_fraction, k.restitution, k.tau_c0, k.start, k.engine, k.reason
         ));
     }
     s

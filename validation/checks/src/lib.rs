@@ -3,6 +3,7 @@
 //! folders, never runs a simulation.
 
 pub mod calibration;
+pub mod calibration_layout;
 pub mod gates;
 pub mod jcheck;
 pub mod theory;
