@@ -22,7 +22,9 @@ fn one_seed(seed: u64) -> (Vec<f64>, Vec<f64>) {
     let (s0, _) = initial_state::<3>(&scene.init_config(), &mut |_, _| true).unwrap();
     let k0 = s0.kinetic_energy();
     let te = scene.enskog_time0();
-    let mut ed = EdEngine::new(&s0, EdConfig { restitution: 0.9, contact_time: scene.ed_contact_time() }).unwrap();
+    let mut ed =
+        EdEngine::new(&s0, EdConfig { restitution: 0.9, contact_time: scene.ed_contact_time(), contact_stats: None })
+            .unwrap();
     let mut md = MdEngine::new(&s0, scene.md_config().unwrap()).unwrap();
     let (mut e_ed, mut e_md) = (Vec::new(), Vec::new());
     for tau in TAUS {

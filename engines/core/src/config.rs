@@ -40,6 +40,10 @@ pub struct MdConfig {
     pub clamp: bool,
     /// Largest overlap, as a fraction of σ, before a run is stopped.
     pub max_overlap: f64,
+    /// Keep contact statistics (durations, time between a particle's
+    /// contact openings, in units of `contact_time`); they change no bit
+    /// of the trajectory.
+    pub contact_stats: bool,
 }
 
 impl Scene {
@@ -52,7 +56,8 @@ impl Scene {
     ///   `temperature`, `mass`); neither given is a configuration error;
     /// - `dt`: [`Scene::md_dt`], `md.dt`, else `contact_time` divided by the
     ///   first value of `md.steps_per_contact` (50 when not given);
-    /// - `restitution`, `md.clamp`, `md.max_overlap` as they are.
+    /// - `restitution`, `md.clamp`, `md.max_overlap` as they are;
+    /// - `contact_stats`: `observe.contacts`.
     pub fn md_config(&self) -> Result<MdConfig, EngineError> {
         let contact_time = self.md_contact_time().ok_or_else(|| {
             EngineError::Config("soft spheres need a contact duration: give [md] contact_time or tau_c0".into())
@@ -64,6 +69,7 @@ impl Scene {
             dt,
             clamp: self.md.clamp,
             max_overlap: self.md.max_overlap,
+            contact_stats: self.observe.contacts,
         })
     }
 

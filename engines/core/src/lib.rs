@@ -8,6 +8,7 @@
 pub mod checkpoint;
 pub mod clusters;
 pub mod config;
+pub mod contact_stats;
 pub mod engine;
 pub mod geometry;
 pub mod import;
@@ -23,6 +24,7 @@ pub type Vector<const D: usize> = nalgebra::SVector<f64, D>;
 
 pub use checkpoint::{Checkpoint, CheckpointError, Dec, Enc};
 pub use config::{InitConfig, MdConfig};
+pub use contact_stats::TimeHistogram;
 pub use engine::{Engine, EngineError, Target};
 pub use geometry::PeriodicBox;
 pub use scene::{Scene, SceneError};

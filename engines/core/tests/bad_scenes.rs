@@ -45,6 +45,8 @@ fn table() -> Vec<(&'static str, String, Vec<&'static str>)> {
         ("cluster gap above 1", format!("{BASE}{stop}[observe]\nclusters = true\ncluster_gap = 1.5\n"), vec!["`observe.cluster_gap = 1.5`", "(0, 1]", "units of σ"]),
         ("cluster gap zero", format!("{BASE}{stop}[observe]\nclusters = true\ncluster_gap = 0\n"), vec!["`observe.cluster_gap = 0`", "(0, 1]"]),
         ("cluster gap without clusters", format!("{BASE}{stop}[observe]\ncluster_gap = 0.2\n"), vec!["`observe.cluster_gap = 0.2`", "no effect without `observe.clusters = true`"]),
+        ("contacts with a reference engine only", format!("{BASE}engines = [\"lammps\"]\n{stop}[md]\ntau_c0 = 0.01\n[observe]\ncontacts = true\n"), vec!["`observe.contacts = true`", "\"ed\" or \"md\""]),
+        ("contacts not a flag", format!("{BASE}{stop}[observe]\ncontacts = 1\n"), vec!["contacts", "invalid type: integer `1`, expected a boolean"]),
         ("clusters with a reference engine only", format!("{BASE}engines = [\"lammps\"]\n{stop}[md]\ntau_c0 = 0.01\n[observe]\nclusters = true\n"), vec!["`observe.clusters = true`", "\"ed\" or \"md\""]),
         ("snapshot after the stop", format!("{BASE}{stop}[output]\nsnapshots = [5.0, 20.0]\n"), vec!["`output.snapshots = [5.0, 20.0]`", "[0, 10]", "not 20"]),
         ("negative snapshot", format!("{BASE}{stop}[output]\nsnapshots = [-1.0]\n"), vec!["`output.snapshots = [-1.0]`", "not -1"]),
@@ -68,4 +70,18 @@ fn every_bad_scene_has_its_own_clear_message() {
         assert!(seen.insert(err.clone()), "{what}: message not distinct:\n{err}");
     }
     assert!(seen.len() >= 10);
+}
+
+#[test]
+fn the_contacts_key_is_written_only_when_on() {
+    // Off (the default), a scene writes the bytes it wrote before the key
+    // existed; on, it reads back as written and reaches the MD config.
+    let base = format!("{BASE}engines = [\"ed\", \"md\"]\n[stop]\ntau = 1.0\n[md]\ntau_c0 = 0.01\n");
+    let off = Scene::from_toml(&base).unwrap();
+    assert!(!off.to_toml().contains("contacts"));
+    assert!(!off.md_config().unwrap().contact_stats);
+    let on = Scene::from_toml(&format!("{base}[observe]\ncontacts = true\n")).unwrap();
+    assert!(on.to_toml().contains("contacts = true"));
+    assert_eq!(Scene::from_toml(&on.to_toml()).unwrap(), on);
+    assert!(on.md_config().unwrap().contact_stats);
 }

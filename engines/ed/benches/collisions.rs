@@ -110,7 +110,7 @@ fn run<const D: usize>(a: &Args) {
     let prep = Instant::now();
     let (s0, _) = initial_state::<D>(&scene.init_config(), &mut |_, _| true).unwrap();
     let prep_s = prep.elapsed().as_secs_f64();
-    let config = EdConfig { restitution: a.restitution, contact_time: scene.ed_contact_time() };
+    let config = EdConfig { restitution: a.restitution, contact_time: scene.ed_contact_time(), contact_stats: None };
     let k0 = s0.kinetic_energy();
     let mut ed = EdEngine::new(&s0, config).unwrap();
     drop(s0);

@@ -6,7 +6,7 @@ use crate::lists::SHELL_RANGE;
 use crate::queue::Calendar;
 use crate::state::{EdConfig, EdCounters, EdEngine, Strategy};
 use crate::types::{Body, Events, List, Pending, MAX_NEIGHBOURS, NONE};
-use hardsoft_core::{Checkpoint, CheckpointError, Dec, Enc, PeriodicBox};
+use hardsoft_core::{Checkpoint, CheckpointError, Dec, Enc, PeriodicBox, TimeHistogram};
 
 impl<const D: usize> Checkpoint for EdEngine<D> {
     /// Every field that decides a future event as it is: the calendar, the
@@ -48,7 +48,10 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
                 e.u32(p.stamp);
             });
         }
-        e.u8(u8::from(self.history));
+        // Bit 0: the history; bit 1: the contact statistics, whose unit
+        // and histogram follow the calendar (a run without writes the
+        // bytes it wrote before they existed).
+        e.u8(u8::from(self.history) | u8::from(self.intervals.is_some()) << 1);
         e.f64s(&self.last_collision);
         e.u32s(&self.rapid.iter().map(|&r| u32::from(r)).collect::<Vec<_>>());
         e.u32s(&self.id);
@@ -57,6 +60,10 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
         e.seq(&self.lists, |e, l| e.u32s(&l.members[..l.len as usize]));
         e.u32s(&self.head);
         self.queue.save(e);
+        if let Some(h) = &self.intervals {
+            e.f64(self.config.contact_stats.expect("kept with a unit"));
+            h.save(e);
+        }
     }
 
     fn load(d: &mut Dec) -> Result<Self, CheckpointError> {
@@ -87,11 +94,11 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
         let stamp = d.u32s()?;
         let mut events = || d.seq(16, |d| Ok(Pending { time: d.f64()?, partner: d.u32()?, stamp: d.u32()? }));
         let (pending, runner_up) = (events()?, events()?);
-        let history = match d.u8()? {
-            0 => false,
-            1 => true,
-            h => return Err(invalid(format!("history flag {h}"))),
-        };
+        let flags = d.u8()?;
+        if flags > 3 {
+            return Err(invalid(format!("history flags {flags}")));
+        }
+        let (history, stats) = (flags & 1 == 1, flags & 2 == 2);
         let (last_collision, rapid, id) = (d.f64s()?, d.u32s()?, d.u32s()?);
         let centre = d.vectors()?;
         let lists = d.seq(8, |d| d.u32s())?;
@@ -111,7 +118,8 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             return Err(invalid(format!("{len} {what} for {n} particles")));
         }
         let history_len = if history { n } else { 0 };
-        if last_collision.len() != history_len || rapid.len() != history_len {
+        let last_len = if history || stats { n } else { 0 };
+        if last_collision.len() != last_len || rapid.len() != history_len {
             return Err(invalid(format!(
                 "{} last collision times and {} rapid counts for {n} particles (history {history})",
                 last_collision.len(),
@@ -164,11 +172,21 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
                 List { centre, len: l.len() as u32, members }
             })
             .collect();
+        let queue = Calendar::load(d, n)?;
+        let (contact_stats, intervals) = if stats {
+            let unit = d.f64()?;
+            if !(unit.is_finite() && unit > 0.0) {
+                return Err(invalid(format!("contact statistics unit {unit}")));
+            }
+            (Some(unit), Some(Box::new(TimeHistogram::load(d)?)))
+        } else {
+            (None, None)
+        };
         let mut e = Self {
             pbox: PeriodicBox { length },
             length,
             mass,
-            config: EdConfig { restitution, contact_time },
+            config: EdConfig { restitution, contact_time, contact_stats },
             sigma_ref,
             growth,
             t_ref,
@@ -191,11 +209,12 @@ impl<const D: usize> Checkpoint for EdEngine<D> {
             cell_width,
             head,
             images: Vec::new(),
-            queue: Calendar::load(d, n)?,
+            queue,
             time,
             counters,
             virial,
             rapid_dt,
+            intervals,
         };
         e.images = e.one_cell_images();
         Ok(e)

@@ -118,8 +118,14 @@ impl<const D: usize> EdEngine<D> {
         if length <= sigma_max {
             return Err(EngineError::Config(format!("box length {length} must exceed the diameter {sigma_max}")));
         }
+        if let Some(unit) = config.contact_stats {
+            if !(unit.is_finite() && unit > 0.0) {
+                return Err(EngineError::Config(format!("contact_stats unit = {unit} must be positive and finite")));
+            }
+        }
         let history = config.restitution < 1.0 || config.contact_time > 0.0 || growth != 0.0;
         let per_particle = |k: usize| if history { k } else { 0 };
+        let stats = config.contact_stats.is_some();
         let mut e = Self {
             pbox: frame.pbox,
             length,
@@ -132,7 +138,7 @@ impl<const D: usize> EdEngine<D> {
             stamp: vec![0; n],
             events: vec![NO_EVENTS; n],
             history,
-            last_collision: vec![f64::NEG_INFINITY; per_particle(n)],
+            last_collision: vec![f64::NEG_INFINITY; if history || stats { n } else { 0 }],
             rapid: vec![0; per_particle(n)],
             id: (0..n as u32).collect(),
             next_resort: 0,
@@ -152,6 +158,7 @@ impl<const D: usize> EdEngine<D> {
             counters: EdCounters::default(),
             virial: 0.0,
             rapid_dt: 0.0,
+            intervals: stats.then(Box::default),
         };
         e.update_rapid_dt();
         let nu = n as f64 * hardsoft_core::geometry::particle_volume(D, frame.diameter) / frame.pbox.volume(D);
@@ -262,6 +269,13 @@ impl<const D: usize> EdEngine<D> {
     /// Δt, the reduced pressure is `P = p/(nT) − 1 = ΔW / (D N T̄ Δt)`.
     pub fn virial(&self) -> f64 {
         self.virial
+    }
+
+    /// The times between a particle's successive collisions in units of
+    /// `config.contact_stats`, both partners of each collision counted
+    /// (`None` unless kept).
+    pub fn intercollision_times(&self) -> Option<&hardsoft_core::TimeHistogram> {
+        self.intervals.as_deref()
     }
 
     /// A per-particle quantity in the caller's particle order.
@@ -461,6 +475,20 @@ impl<const D: usize> EdEngine<D> {
         self.counters.collisions += 1;
         self.stamp[i] = self.stamp[i].wrapping_add(1);
         self.stamp[j] = self.stamp[j].wrapping_add(1);
+        if let Some(h) = &mut self.intervals {
+            // Before the history below moves on; a first collision (no
+            // previous one, −∞) contributes nothing.
+            let unit = self.config.contact_stats.expect("kept with a unit");
+            for p in [i, j] {
+                if self.last_collision[p] > f64::NEG_INFINITY {
+                    h.add((t - self.last_collision[p]) / unit);
+                }
+            }
+            if !self.history {
+                self.last_collision[i] = t;
+                self.last_collision[j] = t;
+            }
+        }
         if self.history {
             for p in [i, j] {
                 if t - self.last_collision[p] < self.rapid_dt {

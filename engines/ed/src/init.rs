@@ -59,7 +59,7 @@ pub fn initial_state<const D: usize>(
         compressed_from: None,
         thermalize_collisions: scene.thermalize_collisions,
     };
-    let elastic = EdConfig { restitution: 1.0, contact_time: 0.0 };
+    let elastic = EdConfig { restitution: 1.0, contact_time: 0.0, contact_stats: None };
     if !fits {
         let sigma0 = lat.nearest * (1.0 - 1e-6);
         prep.compressed_from = Some(scene.volume_fraction * (sigma0 / sigma).powi(D as i32));

@@ -50,8 +50,10 @@ impl<const D: usize> EdEngine<D> {
         permute(&mut self.stamp, &new_of, &mut done);
         permute(&mut self.events, &new_of, &mut done);
         permute(&mut self.id, &new_of, &mut done);
-        if self.history {
+        if !self.last_collision.is_empty() {
             permute(&mut self.last_collision, &new_of, &mut done);
+        }
+        if self.history {
             permute(&mut self.rapid, &new_of, &mut done);
         }
         if self.strategy == Strategy::NeighbourLists {

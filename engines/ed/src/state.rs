@@ -25,6 +25,11 @@ pub struct EdConfig {
     /// `t_c` of the TC model: a collision is elastic if either partner
     /// collided less than `t_c` before (Sec. 2.4). Zero switches TC off.
     pub contact_time: f64,
+    /// Keep the statistics of the time between a particle's successive
+    /// collisions, in units of this time (`t_c` of the run; the runner
+    /// gives another scale when TC is off). They change no bit of the
+    /// trajectory. `None`: not kept.
+    pub contact_stats: Option<f64>,
 }
 
 /// Event counters.
@@ -70,7 +75,8 @@ pub struct EdEngine<const D: usize> {
     // again to the last bit from the unchanged body.
     /// Whether the run needs each particle's collision history: the TC
     /// model, collapse detection and jamming only exist with `r < 1`,
-    /// `t_c > 0` or growing diameters. Without, the two arrays are empty.
+    /// `t_c > 0` or growing diameters. Without, the two arrays are empty
+    /// (`last_collision` is kept for the contact statistics all the same).
     pub(crate) history: bool,
     /// Time of the last collision and the count of rapid recollisions in a
     /// row (TC model, collapse detection).
@@ -104,6 +110,10 @@ pub struct EdEngine<const D: usize> {
     /// Collisional virial `Σ r_ij · Δp_j` over all collisions (pressure).
     pub(crate) virial: f64,
     pub(crate) rapid_dt: f64,
+    /// Times between a particle's successive collisions over
+    /// `config.contact_stats` (`[observe] contacts`); boxed, so that a run
+    /// without keeps one pointer.
+    pub(crate) intervals: Option<Box<hardsoft_core::TimeHistogram>>,
 }
 
 impl<const D: usize> EdEngine<D> {

@@ -39,18 +39,18 @@ fn check<const D: usize>(n: usize, nu: f64, config: EdConfig, free_times: f64) {
 #[test]
 fn a_resumed_3d_gas_with_the_tc_rule_takes_the_same_events() {
     let tc = 0.3 * theory::enskog_time(3, 0.25, 1.0, 1.0, 1.0);
-    check::<3>(2000, 0.25, EdConfig { restitution: 0.6, contact_time: tc }, 20.0);
+    check::<3>(2000, 0.25, EdConfig { restitution: 0.6, contact_time: tc, contact_stats: None }, 20.0);
 }
 
 #[test]
 fn a_resumed_2d_gas_takes_the_same_events() {
-    check::<2>(1000, 0.5, EdConfig { restitution: 1.0, contact_time: 0.0 }, 20.0);
+    check::<2>(1000, 0.5, EdConfig { restitution: 1.0, contact_time: 0.0, contact_stats: None }, 20.0);
 }
 
 #[test]
 fn a_resumed_one_cell_box_takes_the_same_events() {
     // Fewer than four cells per side: the rescan events of a one-cell box.
-    check::<3>(8, 0.1, EdConfig { restitution: 0.9, contact_time: 0.01 }, 200.0);
+    check::<3>(8, 0.1, EdConfig { restitution: 0.9, contact_time: 0.01, contact_stats: None }, 200.0);
 }
 
 #[test]
@@ -58,7 +58,7 @@ fn a_resumed_dense_gas_with_neighbour_lists_takes_the_same_events() {
     // Lists, their rebuilds and the re-sorting (every 4 collisions per
     // particle) all fall between stops.
     let state = lattice_start::<3>(1000, 0.45, 9);
-    let config = EdConfig { restitution: 0.9, contact_time: 0.0 };
+    let config = EdConfig { restitution: 0.9, contact_time: 0.0, contact_stats: None };
     assert_eq!(EdEngine::<3>::new(&state, config).unwrap().strategy(), Strategy::NeighbourLists);
     check::<3>(1000, 0.45, config, 20.0);
 }
@@ -66,7 +66,8 @@ fn a_resumed_dense_gas_with_neighbour_lists_takes_the_same_events() {
 #[test]
 fn a_damaged_snapshot_is_refused() {
     let state = lattice_start::<3>(100, 0.2, 2);
-    let mut ed = EdEngine::<3>::new(&state, EdConfig { restitution: 0.9, contact_time: 0.0 }).unwrap();
+    let mut ed =
+        EdEngine::<3>::new(&state, EdConfig { restitution: 0.9, contact_time: 0.0, contact_stats: None }).unwrap();
     ed.advance(Target::Collisions(500)).unwrap();
     let file = snapshot(&ed);
     assert!(Dec::unseal(&file[..file.len() - 1]).is_err(), "truncated");
@@ -98,8 +99,8 @@ fn a_damaged_snapshot_is_refused() {
 #[test]
 fn sums_over_particles_do_not_depend_on_the_engines_order() {
     for (nu, config) in [
-        (0.25, EdConfig { restitution: 1.0, contact_time: 0.0 }),
-        (0.45, EdConfig { restitution: 0.8, contact_time: 1e-3 }),
+        (0.25, EdConfig { restitution: 1.0, contact_time: 0.0, contact_stats: None }),
+        (0.45, EdConfig { restitution: 0.8, contact_time: 1e-3, contact_stats: None }),
     ] {
         let state = lattice_start::<3>(1000, nu, 4);
         let mut ed = EdEngine::<3>::new(&state, config).unwrap();
@@ -116,5 +117,24 @@ fn sums_over_particles_do_not_depend_on_the_engines_order() {
         let mut reversed = s.clone();
         reversed.velocities.reverse();
         assert_ne!(bits(reversed.momentum()), bits(s.momentum()), "nu = {nu}");
+    }
+}
+
+#[test]
+fn a_resumed_gas_keeps_its_contact_statistics() {
+    // The snapshots compared by `advance_both` hold the histogram; the
+    // elastic case keeps the collision times for the statistics alone.
+    let tc = 0.3 * theory::enskog_time(3, 0.25, 1.0, 1.0, 1.0);
+    for config in [
+        EdConfig { restitution: 0.6, contact_time: tc, contact_stats: Some(tc) },
+        EdConfig { restitution: 1.0, contact_time: 0.0, contact_stats: Some(tc) },
+    ] {
+        let state = lattice_start::<3>(500, 0.25, 9);
+        let mut whole = EdEngine::<3>::new(&state, config).unwrap();
+        let resumed = EdEngine::<3>::new(&state, config).unwrap();
+        let resumed = advance_both(&mut whole, resumed, Target::Collisions(5000), 7, |chunk| chunk * 3 + 1);
+        let h = resumed.intercollision_times().expect("kept");
+        assert_eq!(Some(h), whole.intercollision_times());
+        assert!(h.count() > 5000, "{config:?}: {} intervals", h.count());
     }
 }

@@ -8,7 +8,7 @@ fn elastic_run_conserves_energy_momentum_and_never_overlaps() {
     let scene = common::scene(3, 1000, 0.25, 1.0, 3, 10.0);
     let s0 = common::start::<3>(&scene);
     let k0 = s0.kinetic_energy();
-    let mut ed = EdEngine::new(&s0, EdConfig { restitution: 1.0, contact_time: 0.0 }).unwrap();
+    let mut ed = EdEngine::new(&s0, EdConfig { restitution: 1.0, contact_time: 0.0, contact_stats: None }).unwrap();
     let mut worst_overlap = f64::NEG_INFINITY;
     let mut worst_energy: f64 = 0.0;
     let mut worst_momentum: f64 = 0.0;

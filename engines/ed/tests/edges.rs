@@ -51,7 +51,7 @@ fn inelastic_collapse_is_caught_and_tc_prevents_it() {
     // Dense, strongly dissipative 2D gas without TC: collapses quickly.
     let scene = common::scene(2, 400, 0.5, 0.1, 2, 20.0);
     let s0 = common::start::<2>(&scene);
-    let mut ed = EdEngine::new(&s0, EdConfig { restitution: 0.1, contact_time: 0.0 }).unwrap();
+    let mut ed = EdEngine::new(&s0, EdConfig { restitution: 0.1, contact_time: 0.0, contact_stats: None }).unwrap();
     match ed.advance(Target::Time(1e3)) {
         Err(EngineError::InelasticCollapse { time, detail }) => {
             println!("collapse at t = {time}: {detail}");
@@ -62,7 +62,7 @@ fn inelastic_collapse_is_caught_and_tc_prevents_it() {
     }
     // The same gas with the TC model runs through to a long time.
     let tc = 1e-4 * scene.enskog_time0();
-    let mut ed = EdEngine::new(&s0, EdConfig { restitution: 0.1, contact_time: tc }).unwrap();
+    let mut ed = EdEngine::new(&s0, EdConfig { restitution: 0.1, contact_time: tc, contact_stats: None }).unwrap();
     ed.advance(Target::Collisions(400 * 200)).unwrap();
     assert!(ed.counters().tc_elastic > 0);
 }
@@ -82,8 +82,11 @@ fn one_cell_boxes_keep_finding_collisions() {
         ))
         .unwrap();
         let (state, _) = hardsoft_ed::init::initial_state::<3>(&scene.init_config(), &mut |_, _| true).unwrap();
-        let mut ed =
-            hardsoft_ed::EdEngine::new(&state, hardsoft_ed::EdConfig { restitution: 1.0, contact_time: 0.0 }).unwrap();
+        let mut ed = hardsoft_ed::EdEngine::new(
+            &state,
+            hardsoft_ed::EdConfig { restitution: 1.0, contact_time: 0.0, contact_stats: None },
+        )
+        .unwrap();
         use hardsoft_core::Engine;
         let e0 = ed.kinetic_energy();
         ed.advance(hardsoft_core::Target::Collisions(100_000)).unwrap();
@@ -118,7 +121,7 @@ fn worst_overlap<const D: usize>(scene: &hardsoft_core::Scene) -> f64 {
     let (s, _) = hardsoft_ed::init::initial_state::<D>(&scene.init_config(), &mut |_, _| true).unwrap();
     let l = s.pbox.length;
     assert!((3.0..4.0).contains(&l), "{D}D N = {}: L = {l} is not a three-cell box", s.len());
-    let cfg = hardsoft_ed::EdConfig { restitution: 1.0, contact_time: 0.0 };
+    let cfg = hardsoft_ed::EdConfig { restitution: 1.0, contact_time: 0.0, contact_stats: None };
     let mut ed = hardsoft_ed::EdEngine::new(&s, cfg).unwrap();
     (1..=200u64)
         .map(|k| {
@@ -136,7 +139,7 @@ fn a_gas_at_rest_stops_with_a_diagnosis() {
     let scene = common::scene(3, 64, 0.1, 0.9, 5, 0.0);
     let mut state = common::start::<3>(&scene);
     state.velocities.iter_mut().for_each(|v| *v = hardsoft_core::Vector::<3>::zeros());
-    let config = EdConfig { restitution: 0.9, contact_time: 0.0 };
+    let config = EdConfig { restitution: 0.9, contact_time: 0.0, contact_stats: None };
     let mut ed = EdEngine::<3>::new(&state, config).unwrap();
     let e = ed.advance(Target::Collisions(1)).expect_err("no collision can happen").to_string();
     assert!(e.contains("every particle is at rest"), "{e}");

@@ -35,8 +35,11 @@ fn check_pair(b: f64, r: f64, across_boundary: bool) {
     let s = ((1.0 - b) * (1.0 + b)).sqrt();
     let v1 = Vector::<2>::new(0.3 * u, 0.2);
     let v2 = Vector::<2>::new(-0.7 * u, 0.2);
-    let mut ed =
-        EdEngine::new(&state(l, &[x1, x2], &[v1, v2]), EdConfig { restitution: r, contact_time: 0.0 }).unwrap();
+    let mut ed = EdEngine::new(
+        &state(l, &[x1, x2], &[v1, v2]),
+        EdConfig { restitution: r, contact_time: 0.0, contact_stats: None },
+    )
+    .unwrap();
     let t_contact = (x_gap - s) / u;
     ed.advance(Target::Time(t_contact * 1.5)).unwrap();
     assert_eq!(ed.collisions(), 1, "b={b}");
@@ -71,7 +74,9 @@ fn head_on_oblique_grazing_and_periodic_pairs() {
 fn grazing_miss_is_no_collision() {
     let x = [Vector::<3>::new(2.0, 4.0, 4.0), Vector::<3>::new(5.0, 5.0 + 1e-9, 4.0)];
     let v = [Vector::<3>::new(1.0, 0.0, 0.0), Vector::<3>::new(-1.0, 0.0, 0.0)];
-    let mut ed = EdEngine::new(&state(10.0, &x, &v), EdConfig { restitution: 0.5, contact_time: 0.0 }).unwrap();
+    let mut ed =
+        EdEngine::new(&state(10.0, &x, &v), EdConfig { restitution: 0.5, contact_time: 0.0, contact_stats: None })
+            .unwrap();
     ed.advance(Target::Time(4.0)).unwrap();
     assert_eq!(ed.collisions(), 0);
 }
@@ -89,7 +94,8 @@ fn tc_chain(contact_time: f64, mirrored: bool) -> (Vec<Vector<3>>, u64) {
         Vector::<3>::new(c + sign * 2.0, 5.0, 5.0),
     ];
     let v = [Vector::<3>::new(sign, 0.0, 0.0), Vector::<3>::zeros(), Vector::<3>::zeros()];
-    let mut ed = EdEngine::new(&state(20.0, &x, &v), EdConfig { restitution: r, contact_time }).unwrap();
+    let mut ed =
+        EdEngine::new(&state(20.0, &x, &v), EdConfig { restitution: r, contact_time, contact_stats: None }).unwrap();
     ed.advance(Target::Time(4.0)).unwrap();
     assert_eq!(ed.collisions(), 2);
     (ed.state().velocities, ed.counters().tc_elastic)
@@ -129,7 +135,9 @@ fn both_partners_count_in_the_tc_rule() {
     let v = [Vector::<2>::new(1.0, 0.0), Vector::<2>::zeros(), Vector::<2>::new(0.0, -1.0)];
     // B after the first collision moves at +0.75 in x; C falls in y and
     // meets it around t = 2.
-    let mut ed = EdEngine::new(&state(20.0, &x, &v), EdConfig { restitution: 0.5, contact_time: 5.0 }).unwrap();
+    let mut ed =
+        EdEngine::new(&state(20.0, &x, &v), EdConfig { restitution: 0.5, contact_time: 5.0, contact_stats: None })
+            .unwrap();
     ed.advance(Target::Time(6.0)).unwrap();
     assert_eq!(ed.collisions(), 2);
     assert_eq!(ed.counters().tc_elastic, 1);

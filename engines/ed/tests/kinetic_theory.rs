@@ -10,7 +10,7 @@ use statrs::distribution::{ContinuousCDF, Normal};
 fn measured_frequency<const D: usize>(n: usize, nu: f64) -> (f64, f64) {
     let scene = common::scene(D, n, nu, 1.0, 11, 50.0);
     let s0 = common::start::<D>(&scene);
-    let mut ed = EdEngine::new(&s0, EdConfig { restitution: 1.0, contact_time: 0.0 }).unwrap();
+    let mut ed = EdEngine::new(&s0, EdConfig { restitution: 1.0, contact_time: 0.0, contact_stats: None }).unwrap();
     // 200 collisions per particle: the relative statistical error of the
     // rate is about 1/sqrt(C) < 1e-3 (with correlations, a few 1e-3).
     let c = (200 * n / 2) as u64;
@@ -79,7 +79,7 @@ fn hcs_ratio<const D: usize>(n: usize, nu: f64, r: f64, seeds: u64, taus: &[f64]
         let s0 = common::start::<D>(&scene);
         let k0 = s0.kinetic_energy();
         let te = scene.enskog_time0();
-        let mut ed = EdEngine::new(&s0, EdConfig { restitution: r, contact_time: 0.0 }).unwrap();
+        let mut ed = EdEngine::new(&s0, EdConfig { restitution: r, contact_time: 0.0, contact_stats: None }).unwrap();
         for (k, &tau) in taus.iter().enumerate() {
             let t = hardsoft_core::theory::time_from_scaled(D, r, te, tau);
             ed.advance(Target::Time(t)).unwrap();
@@ -130,7 +130,7 @@ fn elastic_pressure_matches_the_enskog_equation_of_state() {
     fn check<const D: usize>(nu: f64) -> f64 {
         let scene = common::scene(D, 2000, nu, 1.0, 21, 50.0);
         let s0 = common::start::<D>(&scene);
-        let mut ed = EdEngine::new(&s0, EdConfig { restitution: 1.0, contact_time: 0.0 }).unwrap();
+        let mut ed = EdEngine::new(&s0, EdConfig { restitution: 1.0, contact_time: 0.0, contact_stats: None }).unwrap();
         ed.advance(Target::Collisions(200 * 1000)).unwrap();
         let k = ed.kinetic_energy();
         let p = ed.virial() / (2.0 * k * ed.time());

@@ -432,7 +432,7 @@ fn run<const D: usize>(strategy: Strategy, n: usize, nu: f64, tc: bool, collisio
     let scene = common::scene(D, n, nu, r, seed, 5.0);
     let s0 = common::start::<D>(&scene);
     let contact_time = if tc { TC_FRACTION * theory::enskog_time(D, nu, s0.diameter, 1.0, s0.mass) } else { 0.0 };
-    let config = EdConfig { restitution: r, contact_time };
+    let config = EdConfig { restitution: r, contact_time, contact_stats: None };
     let t0 = s0.temperature();
     let mut ed = engine(&s0, config, strategy);
     let one_cell = ed.strategy() != strategy;

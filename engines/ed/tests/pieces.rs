@@ -47,16 +47,22 @@ fn check<const D: usize>(n: usize, nu: f64, config: EdConfig, free_times: f64, s
 #[test]
 fn a_3d_gas_with_the_tc_rule_stopped_anywhere_takes_the_same_events() {
     let tc = 0.1 * theory::enskog_time(3, 0.25, 1.0, 1.0, 1.0);
-    check::<3>(4000, 0.25, EdConfig { restitution: 0.9, contact_time: tc }, 40.0, Strategy::Cells);
+    check::<3>(4000, 0.25, EdConfig { restitution: 0.9, contact_time: tc, contact_stats: None }, 40.0, Strategy::Cells);
 }
 
 #[test]
 fn a_2d_gas_stopped_anywhere_takes_the_same_events() {
-    check::<2>(2000, 0.25, EdConfig { restitution: 0.95, contact_time: 0.0 }, 40.0, Strategy::Cells);
+    check::<2>(
+        2000,
+        0.25,
+        EdConfig { restitution: 0.95, contact_time: 0.0, contact_stats: None },
+        40.0,
+        Strategy::Cells,
+    );
 }
 
 #[test]
 fn a_dense_gas_with_neighbour_lists_stopped_anywhere_takes_the_same_events() {
-    let config = EdConfig { restitution: 0.9, contact_time: 0.0 };
+    let config = EdConfig { restitution: 0.9, contact_time: 0.0, contact_stats: None };
     check::<3>(1000, 0.45, config, 40.0, Strategy::NeighbourLists);
 }

@@ -4,7 +4,7 @@ mod common;
 use hardsoft_core::{Engine, State, Target};
 use hardsoft_ed::{EdConfig, EdEngine, Strategy};
 
-const ELASTIC: EdConfig = EdConfig { restitution: 1.0, contact_time: 0.0 };
+const ELASTIC: EdConfig = EdConfig { restitution: 1.0, contact_time: 0.0, contact_stats: None };
 
 fn engine(s0: &State<3>, strategy: Strategy) -> EdEngine<3> {
     let mut ed = EdEngine::new(s0, ELASTIC).unwrap();
@@ -88,7 +88,7 @@ fn an_engine_taking_the_state_runs_the_same_gas() {
     for (nu, r, tc) in [(0.25, 1.0, 0.0), (0.5, 0.8, 1e-3)] {
         let scene = common::scene(3, 1000, nu, r, 9, 10.0);
         let s0 = common::start::<3>(&scene);
-        let config = EdConfig { restitution: r, contact_time: tc };
+        let config = EdConfig { restitution: r, contact_time: tc, contact_stats: None };
         let mut a = EdEngine::new(&s0, config).unwrap();
         let mut b = EdEngine::from_state(s0.clone(), config).unwrap();
         a.advance(Target::Collisions(20_000)).unwrap();

@@ -13,7 +13,14 @@ fn engine(n: usize) -> MdEngine<3> {
     let nu = 0.25;
     let state = lattice::lattice_start::<3>(n, nu, 1);
     let tc = 0.01 * theory::enskog_time(3, nu, 1.0, 1.0, 1.0);
-    let config = MdConfig { contact_time: tc, restitution: 0.9, dt: tc / 50.0, clamp: false, max_overlap: 0.5 };
+    let config = MdConfig {
+        contact_time: tc,
+        restitution: 0.9,
+        dt: tc / 50.0,
+        clamp: false,
+        max_overlap: 0.5,
+        contact_stats: false,
+    };
     let mut md = MdEngine::new(&state, config).expect("engine");
     md.advance(Target::Collisions(n as u64)).expect("warm-up");
     md

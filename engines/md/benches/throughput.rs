@@ -42,7 +42,8 @@ fn main() {
     };
     let (n, nu) = (state.len(), state.volume_fraction());
     let tc = tau_c0 * theory::enskog_time(3, nu, 1.0, 1.0, 1.0);
-    let config = MdConfig { contact_time: tc, restitution, dt: tc / 50.0, clamp: false, max_overlap: 0.5 };
+    let config =
+        MdConfig { contact_time: tc, restitution, dt: tc / 50.0, clamp: false, max_overlap: 0.5, contact_stats: false };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
     pool.install(|| {
         let mut md = match skin {

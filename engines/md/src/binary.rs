@@ -104,6 +104,7 @@ pub fn binary_collision<const D: usize>(
         dt,
         clamp: law.clamp(),
         max_overlap: 0.99,
+        contact_stats: false,
     };
     let mut engine = MdEngine::new(&state, config)?;
     debug_assert_eq!(engine.contact_law(), law);

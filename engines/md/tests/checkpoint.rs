@@ -13,7 +13,8 @@ use resume::{advance_both, snapshot};
 fn check<const D: usize>(n: usize, nu: f64, restitution: f64, clamp: bool) {
     let state = lattice_start::<D>(n, nu, 5);
     let tc = 0.3 * theory::enskog_time(D, nu, 1.0, 1.0, 1.0);
-    let config = MdConfig { contact_time: tc, restitution, dt: tc / 20.0, clamp, max_overlap: 0.5 };
+    let config =
+        MdConfig { contact_time: tc, restitution, dt: tc / 20.0, clamp, max_overlap: 0.5, contact_stats: false };
     let t_end = 8.0 * theory::enskog_time(D, nu, 1.0, 1.0, 1.0);
     let mut whole = MdEngine::<D>::new(&state, config).unwrap();
     // Interrupted at uneven step counts, each time through a file image.
@@ -41,7 +42,14 @@ fn a_resumed_2d_gas_takes_the_same_steps() {
 fn a_snapshot_of_the_other_dimension_is_refused() {
     let state = lattice_start::<3>(64, 0.2, 1);
     let tc = 0.1;
-    let config = MdConfig { contact_time: tc, restitution: 0.9, dt: tc / 20.0, clamp: false, max_overlap: 0.5 };
+    let config = MdConfig {
+        contact_time: tc,
+        restitution: 0.9,
+        dt: tc / 20.0,
+        clamp: false,
+        max_overlap: 0.5,
+        contact_stats: false,
+    };
     let file = snapshot(&MdEngine::<3>::new(&state, config).unwrap());
     let mut d = Dec::unseal(&file).unwrap();
     assert!(MdEngine::<2>::load(&mut d).is_err());

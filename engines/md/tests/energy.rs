@@ -38,8 +38,14 @@ struct Drift {
 
 fn run(steps_per_contact: f64, collisions_per_particle: u64) -> Drift {
     let tc = 0.01 * theory::enskog_time(3, NU, 1.0, 1.0, 1.0);
-    let config =
-        MdConfig { contact_time: tc, restitution: 1.0, dt: tc / steps_per_contact, clamp: false, max_overlap: 0.5 };
+    let config = MdConfig {
+        contact_time: tc,
+        restitution: 1.0,
+        dt: tc / steps_per_contact,
+        clamp: false,
+        max_overlap: 0.5,
+        contact_stats: false,
+    };
     let mut md = MdEngine::new(&start(), config).unwrap();
     let e0 = md.total_energy();
     let window = (N / 8) as u64;

@@ -8,7 +8,7 @@ use std::collections::HashSet;
 
 fn config<const D: usize>(nu: f64, r: f64, tau_c0: f64, spc: f64) -> MdConfig {
     let tc = tau_c0 * theory::enskog_time(D, nu, 1.0, 1.0, 1.0);
-    MdConfig { contact_time: tc, restitution: r, dt: tc / spc, clamp: false, max_overlap: 0.5 }
+    MdConfig { contact_time: tc, restitution: r, dt: tc / spc, clamp: false, max_overlap: 0.5, contact_stats: false }
 }
 
 #[test]

@@ -20,7 +20,7 @@ fn pair_state(length: f64, gap: f64, speed: f64) -> State<3> {
 }
 
 fn config(contact_time: f64, restitution: f64, dt: f64) -> MdConfig {
-    MdConfig { contact_time, restitution, dt, clamp: false, max_overlap: 0.5 }
+    MdConfig { contact_time, restitution, dt, clamp: false, max_overlap: 0.5, contact_stats: false }
 }
 
 fn unphysical(e: EngineError) -> (f64, String) {

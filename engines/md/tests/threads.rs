@@ -36,7 +36,14 @@ fn bits<const D: usize>(v: &[hardsoft_core::Vector<D>]) -> Vec<u64> {
 fn run<const D: usize>(threads: usize, n: usize, nu: f64, steps: u64) -> Fingerprint {
     let state = lattice_start::<D>(n, nu, 21);
     let tc = 0.3 * theory::enskog_time(D, nu, 1.0, 1.0, 1.0);
-    let config = MdConfig { contact_time: tc, restitution: 0.7, dt: tc / 30.0, clamp: false, max_overlap: 0.5 };
+    let config = MdConfig {
+        contact_time: tc,
+        restitution: 0.7,
+        dt: tc / 30.0,
+        clamp: false,
+        max_overlap: 0.5,
+        contact_stats: false,
+    };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let mut md = MdEngine::new(&state, config).unwrap();

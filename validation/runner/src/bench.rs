@@ -398,7 +398,8 @@ fn bench_ed<const D: usize>(
     state: State<D>,
     out: &mut BenchResult,
 ) -> anyhow::Result<()> {
-    let config = EdConfig { restitution: scene.restitution, contact_time: scene.ed_contact_time() };
+    let config =
+        EdConfig { restitution: scene.restitution, contact_time: scene.ed_contact_time(), contact_stats: None };
     out.tau_c0 = o.tau_c0.unwrap_or(0.0);
     out.contact_time = config.contact_time;
     let kinetic0 = state.kinetic_energy();

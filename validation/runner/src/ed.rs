@@ -85,7 +85,7 @@ pub fn run_ed<const D: usize>(
     task: &mut Task,
 ) -> EngineRun {
     let contact_time = if break_tc_rule { 0.0 } else { scene.ed_contact_time() };
-    let config = EdConfig { restitution: scene.restitution, contact_time };
+    let config = EdConfig { restitution: scene.restitution, contact_time, contact_stats: None };
     let columns = EdColumns {
         pressure: scene.observe.pressure,
         tc: config.contact_time > 0.0,

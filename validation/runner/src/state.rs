@@ -152,7 +152,7 @@ fn relax_overlaps<const D: usize>(s: State<D>) -> anyhow::Result<State<D>> {
     let growth = RELAX_GROWTH_RATE * speed;
     let t_end = (sigma - sigma0) / growth;
     let n = s.len() as u64;
-    let elastic = EdConfig { restitution: 1.0, contact_time: 0.0 };
+    let elastic = EdConfig { restitution: 1.0, contact_time: 0.0, contact_stats: None };
     let mut ed = EdEngine::from_state_with_growth(s, elastic, sigma0, growth)?;
     while ed.time() < t_end {
         ed.advance(Target::Collisions(ed.collisions() + n))?;

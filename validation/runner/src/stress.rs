@@ -91,7 +91,14 @@ fn restitution_error_at(tc: f64, r: f64, spc: f64, clamp: bool) -> Result<Outcom
 /// [`crate::md::check_step`]) and, if the step passes, the restitution error.
 fn guarded_restitution_error(r: f64, spc: f64) -> Result<Outcome, String> {
     let tc = 0.05;
-    let config = MdConfig { contact_time: tc, restitution: r, dt: tc / spc, clamp: false, max_overlap: 0.5 };
+    let config = MdConfig {
+        contact_time: tc,
+        restitution: r,
+        dt: tc / spc,
+        clamp: false,
+        max_overlap: 0.5,
+        contact_stats: false,
+    };
     if let Err(e) = MdEngine::new(&pair(1.0), config) {
         return Ok(refused(e));
     }
@@ -105,7 +112,7 @@ fn guarded_restitution_error(r: f64, spc: f64) -> Result<Outcome, String> {
 /// Relative change of the kinetic energy of an elastic ED run over
 /// `collisions` (round-off only), or the refusal.
 fn ed_elastic_drift<const D: usize>(state: &State<D>, collisions: u64) -> Result<Outcome, String> {
-    let mut ed = match EdEngine::new(state, EdConfig { restitution: 1.0, contact_time: 0.0 }) {
+    let mut ed = match EdEngine::new(state, EdConfig { restitution: 1.0, contact_time: 0.0, contact_stats: None }) {
         Ok(e) => e,
         Err(e) => return Ok(refused(e)),
     };
@@ -257,7 +264,14 @@ fn md_contact_rows() -> Vec<Row> {
         || {
             let tc = 0.05;
             let dt = tc / 50.0;
-            let config = MdConfig { contact_time: tc, restitution: 0.9, dt, clamp: false, max_overlap: 0.5 };
+            let config = MdConfig {
+                contact_time: tc,
+                restitution: 0.9,
+                dt,
+                clamp: false,
+                max_overlap: 0.5,
+                contact_stats: false,
+            };
             let mut md = match MdEngine::new(&pair(0.6 / dt), config) {
                 Ok(m) => m,
                 Err(e) => return Ok(refused(e)),
@@ -411,7 +425,14 @@ fn elastic_drift_rows() -> Vec<Row> {
         || {
             let state = lattice::lattice_start::<3>(343, 0.25, 6);
             let tc = 0.05 * theory::enskog_time(3, 0.25, 1.0, 1.0, 1.0);
-            let config = MdConfig { contact_time: tc, restitution: 1.0, dt: tc / 50.0, clamp: false, max_overlap: 0.5 };
+            let config = MdConfig {
+                contact_time: tc,
+                restitution: 1.0,
+                dt: tc / 50.0,
+                clamp: false,
+                max_overlap: 0.5,
+                contact_stats: false,
+            };
             let mut md = match MdEngine::new(&state, config) {
                 Ok(m) => m,
                 Err(e) => return Ok(refused(e)),
@@ -440,8 +461,11 @@ fn run_md_steps<const D: usize>(state: &State<D>, config: MdConfig, steps: u64) 
 /// `E`, or the refusal.
 fn ed_run(s: &Scene, max_collisions: u64) -> Result<Outcome, String> {
     let state = generated::<2>(s)?;
-    let mut ed = EdEngine::new(&state, EdConfig { restitution: s.restitution, contact_time: s.ed_contact_time() })
-        .map_err(|e| e.to_string())?;
+    let mut ed = EdEngine::new(
+        &state,
+        EdConfig { restitution: s.restitution, contact_time: s.ed_contact_time(), contact_stats: None },
+    )
+    .map_err(|e| e.to_string())?;
     let e0 = ed.kinetic_energy();
     let t = match s.stop_at() {
         hardsoft_core::scene::StopAt::Time(t) => t,

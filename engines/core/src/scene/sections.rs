@@ -241,6 +241,12 @@ pub struct Observe {
     /// surfaces are closer than `s σ` share a cluster (default 0.1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cluster_gap: Option<f64>,
+    /// Contact statistics (`contacts-<engine>.csv`): ED's time between a
+    /// particle's collisions, MD's contact durations, contacts per particle
+    /// and time between a particle's contact openings, in units of `t_c`.
+    /// Left out of a written scene when off, so older scenes keep their bytes.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub contacts: bool,
 }
 
 /// Default of `observe.cluster_gap`, `s = 0.1`: surfaces closer than a

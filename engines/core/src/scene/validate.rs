@@ -445,6 +445,13 @@ impl Scene {
                 "needs the \"ed\" or \"md\" engine (the reference codes' particle states are not read back)",
             ));
         }
+        if o.contacts && !own_engine {
+            return Err(invalid(
+                "observe.contacts",
+                true,
+                "needs the \"ed\" or \"md\" engine (only they report their collisions and contacts)",
+            ));
+        }
         let snaps = &self.output.snapshots;
         if let Some(z) = &self.output.snapshot_zoom {
             let ok = z.len() == 3

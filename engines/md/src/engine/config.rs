@@ -6,7 +6,7 @@
 //! use hardsoft_md::{MdConfig, MdEngine};
 //!
 //! let tc = 0.05;
-//! let config = MdConfig { contact_time: tc, restitution: 0.9, dt: tc / 50.0, clamp: false, max_overlap: 0.5 };
+//! let config = MdConfig { contact_time: tc, restitution: 0.9, dt: tc / 50.0, clamp: false, max_overlap: 0.5, contact_stats: false };
 //! let state = hardsoft_core::lattice::lattice_start::<3>(64, 0.25, 1);
 //! let md = MdEngine::new(&state, config).unwrap();
 //! assert_eq!(md.config(), &config);

@@ -390,7 +390,14 @@ mod tests {
         // concatenated in order, tallies combined in order.
         let n = 400;
         let state = lattice::lattice_start::<3>(n, 0.35, 4);
-        let cfg = MdConfig { contact_time: 0.1, restitution: 0.7, dt: 0.002, clamp: false, max_overlap: 0.5 };
+        let cfg = MdConfig {
+            contact_time: 0.1,
+            restitution: 0.7,
+            dt: 0.002,
+            clamp: false,
+            max_overlap: 0.5,
+            contact_stats: false,
+        };
         let mut md = MdEngine::new(&state, cfg).unwrap();
         md.advance(Target::Time(2.0)).unwrap();
         assert!(md.open_contacts() > 20);
