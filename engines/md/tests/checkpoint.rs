@@ -54,3 +54,26 @@ fn a_snapshot_of_the_other_dimension_is_refused() {
     let mut d = Dec::unseal(&file).unwrap();
     assert!(MdEngine::<2>::load(&mut d).is_err());
 }
+
+#[test]
+fn a_resumed_gas_keeps_its_contact_statistics() {
+    // `advance_both` compares the snapshots, which hold the open contacts'
+    // opening steps and both histograms.
+    let state = lattice_start::<3>(500, 0.3, 5);
+    let tc = 0.3 * theory::enskog_time(3, 0.3, 1.0, 1.0, 1.0);
+    let config = MdConfig {
+        contact_time: tc,
+        restitution: 0.7,
+        dt: tc / 20.0,
+        clamp: false,
+        max_overlap: 0.5,
+        contact_stats: true,
+    };
+    let mut whole = MdEngine::<3>::new(&state, config).unwrap();
+    let resumed = MdEngine::<3>::new(&state, config).unwrap();
+    let t_end = 8.0 * theory::enskog_time(3, 0.3, 1.0, 1.0, 1.0);
+    let resumed = advance_both(&mut whole, resumed, Target::Time(t_end), 1, |chunk| chunk * 3 + 1);
+    let (durations, openings) = resumed.contact_times().expect("kept");
+    assert!(durations.count() > 500 && openings.count() > 500);
+    assert_eq!(Some((durations, openings)), whole.contact_times());
+}

@@ -3,6 +3,7 @@
 //! one does).
 
 use super::config::MdConfig;
+use super::contact_log::ContactLog;
 use super::data::MdEngine;
 use super::kernels::{Contact, PairForce};
 use crate::law::ContactLaw;
@@ -34,7 +35,9 @@ impl<const D: usize> Checkpoint for MdEngine<D> {
         for x in [c.contact_time, c.restitution, c.dt, c.max_overlap] {
             e.f64(x);
         }
-        e.bool(c.clamp);
+        // Bit 0: the clamp; bit 1: contact statistics, saved at the end
+        // (a run without writes the bytes it wrote before they existed).
+        e.u8(u8::from(c.clamp) | u8::from(c.contact_stats) << 1);
         for x in [self.pbox.length, self.diameter, self.mass, self.time0, self.skin, self.density] {
             e.f64(x);
         }
@@ -54,6 +57,9 @@ impl<const D: usize> Checkpoint for MdEngine<D> {
         for x in [self.overlap_sq, self.window_overlap, self.run_overlap] {
             e.f64(x);
         }
+        if let Some(log) = &self.contact_log {
+            log.save(e);
+        }
     }
 
     fn load(d: &mut Dec) -> Result<Self, CheckpointError> {
@@ -65,13 +71,13 @@ impl<const D: usize> Checkpoint for MdEngine<D> {
         if dim != D {
             return Err(CheckpointError::Invalid(format!("an MD engine of dimension {dim}, read as {D}")));
         }
-        let config = MdConfig {
-            contact_time: d.f64()?,
-            restitution: d.f64()?,
-            dt: d.f64()?,
-            max_overlap: d.f64()?,
-            clamp: d.bool()?,
-        };
+        let (contact_time, restitution, dt, max_overlap) = (d.f64()?, d.f64()?, d.f64()?, d.f64()?);
+        let flags = d.u8()?;
+        if flags > 3 {
+            return Err(CheckpointError::Invalid(format!("MD flags {flags}")));
+        }
+        let (clamp, contact_stats) = (flags & 1 == 1, flags & 2 == 2);
+        let config = MdConfig { contact_time, restitution, dt, max_overlap, clamp, contact_stats };
         let (length, diameter, mass, time0, skin, density) =
             (d.f64()?, d.f64()?, d.f64()?, d.f64()?, d.f64()?, d.f64()?);
         let adaptive_skin = d.bool()?;
@@ -88,6 +94,7 @@ impl<const D: usize> Checkpoint for MdEngine<D> {
         let (collisions, steps, rebuilds, multi) = (d.u64()?, d.u64()?, d.u64()?, d.u64()?);
         let (overlap_sq, window_overlap, run_overlap) = (d.f64()?, d.f64()?, d.f64()?);
         let n = x.len();
+        let contact_log = if contact_stats { Some(Box::new(ContactLog::load(d, n)?)) } else { None };
         if n < 2 || [v.len(), f.len(), x_build.len(), particle_collisions.len()].iter().any(|&l| l != n) {
             return Err(bad(format!("MD arrays do not fit {n} particles")));
         }
@@ -135,6 +142,7 @@ impl<const D: usize> Checkpoint for MdEngine<D> {
             multi,
             window_overlap,
             run_overlap,
+            contact_log,
             failed: None,
         })
     }

@@ -3,6 +3,7 @@
 //! statistics. The files next to this one add the methods by role.
 
 use super::config::MdConfig;
+use super::contact_log::ContactLog;
 use super::kernels::{dot, Contact, PairForce, Tally};
 use crate::law::ContactLaw;
 use crate::neighbour::{Builder, Pair};
@@ -64,6 +65,9 @@ pub struct MdEngine<const D: usize> {
     /// Largest overlap / σ since [`MdEngine::take_max_overlap`], and over the run.
     pub(super) window_overlap: f64,
     pub(super) run_overlap: f64,
+    /// Contact durations and times between openings, when asked for
+    /// (boxed: a run without keeps one pointer).
+    pub(super) contact_log: Option<Box<ContactLog>>,
 
     pub(super) failed: Option<EngineError>,
 }

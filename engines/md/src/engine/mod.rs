@@ -38,11 +38,14 @@
 //! - `list.rs`: the adaptive skin and the list rebuild;
 //! - `guards.rs`: the checks of a step and their diagnoses;
 //! - `stats.rs`: committing a step, and the contact statistics;
+//! - `contact_log.rs`: contact durations and the time between openings
+//!   (`[observe] contacts`);
 //! - `checkpoint.rs`: save and load;
 //! - this file: construction, accessors and [`Engine`].
 
 mod checkpoint;
 mod config;
+mod contact_log;
 mod data;
 mod forces;
 mod guards;
@@ -57,6 +60,7 @@ pub use data::MdEngine;
 
 use crate::law::ContactLaw;
 use crate::neighbour::Builder;
+use contact_log::ContactLog;
 use hardsoft_core::{Engine, EngineError, State, Target, Vector};
 use kernels::{finite, PairForce};
 use list::optimal_skin;
@@ -191,6 +195,7 @@ impl<const D: usize> MdEngine<D> {
             multi: 0,
             window_overlap: 0.0,
             run_overlap: 0.0,
+            contact_log: config.contact_stats.then(|| Box::new(ContactLog::new(n, dt, config.contact_time))),
             failed: None,
         };
         engine.builder.build(&engine.x, &mut engine.pairs);

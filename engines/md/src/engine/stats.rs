@@ -30,6 +30,10 @@ impl<const D: usize> MdEngine<D> {
             self.touching[c.i as usize] = 0;
             self.touching[c.j as usize] = 0;
         }
+        if let Some(log) = &mut self.contact_log {
+            // After the swap: the step's contacts, and the last step's.
+            log.record(&self.contacts_next, &self.contacts, self.steps);
+        }
         self.collisions += t.opened;
         self.multi = multi;
         self.overlap_sq = overlap_sq;
@@ -57,6 +61,25 @@ impl<const D: usize> MdEngine<D> {
     /// Fraction of particles in two or more contacts now.
     pub fn multi_contact_fraction(&self) -> f64 {
         self.multi as f64 / self.x.len() as f64
+    }
+    /// Particles in 0, 1, 2 and 3 or more open contacts now (the last two
+    /// together are what [`Self::multi_contact_fraction`] counts).
+    pub fn contact_numbers(&self) -> [u64; 4] {
+        let mut ends: Vec<u32> = self.contacts.iter().flat_map(|c| [c.i, c.j]).collect();
+        ends.sort_unstable();
+        let mut counts = [0u64; 4];
+        for run in ends.chunk_by(|a, b| a == b) {
+            counts[run.len().min(3)] += 1;
+        }
+        counts[0] = self.x.len() as u64 - counts[1..].iter().sum::<u64>();
+        counts
+    }
+    /// Contact durations over `t_c`, from the step a contact opens to the
+    /// step it closes (those open at the start left out), and the times
+    /// between a particle's successive contact openings over `t_c`; `None`
+    /// unless `MdConfig::contact_stats`.
+    pub fn contact_times(&self) -> Option<(&hardsoft_core::TimeHistogram, &hardsoft_core::TimeHistogram)> {
+        self.contact_log.as_deref().map(|l| (&l.durations, &l.between_openings))
     }
     /// Largest overlap / σ since the last call (0 if nothing touched); resets.
     pub fn take_max_overlap(&mut self) -> f64 {
