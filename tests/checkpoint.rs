@@ -22,6 +22,11 @@ fn both() -> String {
     common::ed_md(400, 11, 2.0, 40, "trajectory = { every_tau = 0.25 }\n")
 }
 
+/// [`both`] with the contact statistics, which the checkpoints carry.
+fn contacts() -> String {
+    common::ed_md(400, 11, 2.0, 40, "[observe]\ncontacts = true\n")
+}
+
 /// 2D clusters and snapshots (xyz and PNG).
 fn clusters() -> String {
     common::clusters_2d(2500, 3, 20.0, "[1, 10, 20]")
@@ -96,6 +101,35 @@ fn ed_and_md_stopped_anywhere_resume_to_the_same_files() {
 #[test]
 fn clusters_and_snapshots_stopped_anywhere_resume_to_the_same_files() {
     stop_anywhere(&clusters(), 3);
+}
+
+#[test]
+fn contact_statistics_stopped_anywhere_resume_to_the_same_files() {
+    stop_anywhere(&contacts(), 5);
+}
+
+#[test]
+fn contact_statistics_of_the_replicas_are_summed() {
+    let run = reference(&contacts());
+    let case = run.path().join("run/tau_c0=0.05");
+    for engine in ["ed", "md"] {
+        let file = format!("contacts-{engine}.csv");
+        let read = |dir: &Path| hardsoft_series::Table::read(&dir.join(&file)).unwrap();
+        let (sum, a, b) = (read(&case), read(&case.join("replicas/0")), read(&case.join("replicas/1")));
+        assert_eq!(sum.header, ["quantity", "bin_lo", "bin_hi", "count"]);
+        assert!(sum.rows.len() > 60 && sum.rows.len() == a.rows.len());
+        let count = |t: &hardsoft_series::Table, r: usize| t.rows[r][3].as_f64().unwrap();
+        assert!((0..sum.rows.len()).all(|r| count(&sum, r) == count(&a, r) + count(&b, r)), "{engine}");
+        let total: f64 = (0..sum.rows.len()).map(|r| count(&sum, r)).sum();
+        assert!(total > 1000.0, "{engine}: {total} counted");
+        let summary: Value =
+            serde_json::from_str(&std::fs::read_to_string(case.join("summary.json")).unwrap()).unwrap();
+        let figures = &summary["engines"][engine]["contacts"]["intercollision_time"];
+        assert!(figures["mean_over_tc"].as_f64().unwrap() > 1.0, "{engine}: {figures}");
+    }
+    // Scenes without the key write no such file.
+    let plain = reference(&both());
+    assert!(!plain.path().join("run/tau_c0=0.05/contacts-ed.csv").exists());
 }
 
 #[test]

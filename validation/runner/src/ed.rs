@@ -2,10 +2,12 @@
 //! columns plus the pressure, the TC fraction and the spatial observables.
 
 use crate::checkpoint::Task;
+use crate::contacts;
 use crate::driver::{sample_series, Columns, EngineRun, Sampled};
 use hardsoft_core::scene::EngineKind;
 use hardsoft_core::{CheckpointError, Dec, Enc, Engine, Scene, State};
 use hardsoft_ed::{EdConfig, EdEngine};
+use hardsoft_series::folder::{contacts_file, INTERCOLLISION_TIME};
 use hardsoft_series::summary::EngineSummary;
 use hardsoft_series::{Cell, Grid};
 use serde_json::json;
@@ -85,7 +87,8 @@ pub fn run_ed<const D: usize>(
     task: &mut Task,
 ) -> EngineRun {
     let contact_time = if break_tc_rule { 0.0 } else { scene.ed_contact_time() };
-    let config = EdConfig { restitution: scene.restitution, contact_time, contact_stats: None };
+    let unit = contacts_unit(scene, contact_time);
+    let config = EdConfig { restitution: scene.restitution, contact_time, contact_stats: unit };
     let columns = EdColumns {
         pressure: scene.observe.pressure,
         tc: config.contact_time > 0.0,
@@ -118,5 +121,30 @@ pub fn run_ed<const D: usize>(
     if let Some(o) = trajectory {
         summary.extra.insert("trajectory".into(), o);
     }
+    if let (Some(h), Some(unit)) = (ed.intercollision_times(), unit) {
+        let mut t = contacts::new_table();
+        contacts::push_times(&mut t, INTERCOLLISION_TIME, h);
+        t.write(&out.join(contacts_file("ed")))?;
+        let tc_share = (c.collisions > 0).then(|| c.tc_elastic as f64 / c.collisions as f64);
+        let figures = json!({
+            "unit": unit,
+            INTERCOLLISION_TIME: contacts::time_summary(h),
+            "tc_elastic": { "count": c.collisions, "share": tc_share },
+        });
+        summary.extra.insert("contacts".into(), figures);
+    }
     Ok((summary, table, error))
+}
+
+/// The time ED's intervals are counted in with `[observe] contacts`: the
+/// run's TC `t_c`; with TC off the scene's MD `t_c` (what the MD side of
+/// the same scene counts in), else `t_E(0)`.
+fn contacts_unit(scene: &Scene, contact_time: f64) -> Option<f64> {
+    scene.observe.contacts.then(|| {
+        if contact_time > 0.0 {
+            contact_time
+        } else {
+            scene.md_contact_time().unwrap_or_else(|| scene.enskog_time0())
+        }
+    })
 }

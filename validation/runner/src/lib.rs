@@ -6,6 +6,7 @@
 pub mod bench;
 pub mod checkpoint;
 pub mod clusters;
+pub mod contacts;
 pub mod driver;
 pub mod ed;
 pub mod import;

@@ -3,10 +3,12 @@
 //! summary.
 
 use crate::checkpoint::Task;
+use crate::contacts;
 use crate::driver::{sample_series, Columns, EngineRun, Sampled};
 use hardsoft_core::scene::EngineKind;
 use hardsoft_core::{CheckpointError, Dec, Enc, Engine, Scene, State};
 use hardsoft_md::{effective_contact, MdEngine};
+use hardsoft_series::folder::{contacts_file, CONTACTS_PER_PARTICLE, CONTACT_DURATION, INTERCOLLISION_TIME};
 use hardsoft_series::summary::EngineSummary;
 use hardsoft_series::Cell;
 use hardsoft_series::Grid;
@@ -22,6 +24,8 @@ pub use hardsoft_md::check_step;
 struct MdColumns {
     /// `K(0)`, the same reference as `E`'s.
     k0: f64,
+    /// Particle-samples in 0, 1, 2, 3+ contacts, with `[observe] contacts`.
+    numbers: Option<[u64; 4]>,
 }
 
 impl<const D: usize> Columns<MdEngine<D>> for MdColumns {
@@ -34,6 +38,11 @@ impl<const D: usize> Columns<MdEngine<D>> for MdColumns {
     }
 
     fn row(&mut self, md: &mut MdEngine<D>) -> Vec<Cell> {
+        if let Some(numbers) = self.numbers.as_mut() {
+            for (n, k) in numbers.iter_mut().zip(md.contact_numbers()) {
+                *n += k;
+            }
+        }
         let e_total = md.total_energy() / self.k0;
         vec![md.contacts_per_particle(), md.multi_contact_fraction(), md.take_max_overlap(), e_total]
             .into_iter()
@@ -47,10 +56,21 @@ impl<const D: usize> Columns<MdEngine<D>> for MdColumns {
 
     fn save(&self, e: &mut Enc) {
         e.f64(self.k0);
+        // Only with the statistics: other checkpoints keep their bytes.
+        if let Some(numbers) = &self.numbers {
+            e.u64s(numbers);
+        }
     }
 
     fn load(&mut self, d: &mut Dec) -> Result<(), CheckpointError> {
         self.k0 = d.f64()?;
+        if self.numbers.is_some() {
+            let n = d.u64s()?;
+            let n = n
+                .try_into()
+                .map_err(|n: Vec<u64>| CheckpointError::Invalid(format!("{} contact-number counts, not 4", n.len())))?;
+            self.numbers = Some(n);
+        }
         Ok(())
     }
 }
@@ -72,9 +92,10 @@ pub fn run_md<const D: usize>(
         check_step(md.contact_law(), config.dt, state.diameter)?;
         Ok(md)
     };
-    let Sampled { engine: md, table, error, wall_s: wall, spatial, trajectory, .. } = sample_series::<D, _, _>(
+    let numbers = config.contact_stats.then_some([0; 4]);
+    let Sampled { engine: md, columns, table, error, wall_s: wall, spatial, trajectory } = sample_series::<D, _, _>(
         make,
-        MdColumns { k0: f64::NAN },
+        MdColumns { k0: f64::NAN, numbers },
         EngineKind::Md,
         scene,
         grid,
@@ -108,6 +129,20 @@ pub fn run_md<const D: usize>(
     }
     if let Some(o) = trajectory {
         summary.extra.insert("trajectory".into(), o);
+    }
+    if let (Some((durations, openings)), Some(numbers)) = (md.contact_times(), columns.numbers) {
+        let mut t = contacts::new_table();
+        contacts::push_times(&mut t, CONTACT_DURATION, durations);
+        contacts::push_times(&mut t, INTERCOLLISION_TIME, openings);
+        contacts::push_numbers(&mut t, &numbers);
+        t.write(&out.join(contacts_file("md")))?;
+        let figures = json!({
+            "unit": law.contact_time(),
+            CONTACT_DURATION: contacts::time_summary(durations),
+            INTERCOLLISION_TIME: contacts::time_summary(openings),
+            CONTACTS_PER_PARTICLE: contacts::numbers_summary(&numbers),
+        });
+        summary.extra.insert("contacts".into(), figures);
     }
     if law.clamp() {
         // The clamp changes the outcome of a contact: report what it gives.

@@ -497,10 +497,19 @@ fn summarize_case<const D: usize>(
             if crate::clusters::observed_engine(&case.scene) == Some(*kind) {
                 crate::clusters::write_replica_mean(case_dir, m)?;
             }
+            let mut extra = std::collections::BTreeMap::new();
+            if case.scene.observe.contacts && matches!(kind, EngineKind::Ed | EngineKind::Md) {
+                crate::contacts::write_replica_sum(case_dir, m, *kind)?;
+                let replicas: Vec<_> = per.iter().map(|o| &o.summary.extra).collect();
+                if let Some(pooled) = crate::contacts::pool(&replicas) {
+                    extra.insert("contacts".to_string(), pooled);
+                }
+            }
             EngineSummary {
                 final_values: Final::of(&mean),
                 status: Status::from_failed(per.iter().any(|o| o.error.is_some())),
                 replicas: per.iter().map(|o| o.summary.clone()).collect(),
+                extra,
                 ..EngineSummary::default()
             }
         };

@@ -22,6 +22,23 @@ pub const CLUSTERS_FILE: &str = "clusters.csv";
 pub const SIZES_FILE: &str = "cluster_sizes.csv";
 pub const SNAPSHOT_DIR: &str = "snapshots";
 
+/// Columns of `contacts-<engine>.csv` (`[observe] contacts`): one row per
+/// bin of a quantity; the edges are times over `t_c`, or contact counts.
+pub const CONTACTS_COLUMNS: [&str; 4] = ["quantity", "bin_lo", "bin_hi", "count"];
+/// ED: the time between a particle's successive collisions; MD: between
+/// its successive contact openings.
+pub const INTERCOLLISION_TIME: &str = "intercollision_time";
+/// MD: how long a contact lasts.
+pub const CONTACT_DURATION: &str = "contact_duration";
+/// MD: the contacts a particle is in at a sample time (0, 1, 2, 3 or more),
+/// counted over particles and samples.
+pub const CONTACTS_PER_PARTICLE: &str = "contacts_per_particle";
+
+/// `contacts-<engine>.csv`.
+pub fn contacts_file(engine: &str) -> String {
+    format!("contacts-{engine}.csv")
+}
+
 /// The mean over replicas of a series (`ed.csv`, `md.csv`, …), row by row on
 /// their common grid, with `E_se,E_lo,E_hi`: the standard error of `E` and
 /// its 95 % Student-t interval.
