@@ -8,6 +8,7 @@
 
 pub mod analysis;
 pub mod calibration;
+pub mod contacts;
 pub mod data;
 pub mod growth;
 pub mod html;
