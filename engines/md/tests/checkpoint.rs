@@ -10,11 +10,10 @@ use hardsoft_core::{theory, Checkpoint, Dec, Engine, Target};
 use hardsoft_md::{MdConfig, MdEngine};
 use resume::{advance_both, snapshot};
 
-fn check<const D: usize>(n: usize, nu: f64, restitution: f64, clamp: bool) {
+fn check<const D: usize>(n: usize, nu: f64, restitution: f64, clamp: bool, contact_stats: bool) {
     let state = lattice_start::<D>(n, nu, 5);
     let tc = 0.3 * theory::enskog_time(D, nu, 1.0, 1.0, 1.0);
-    let config =
-        MdConfig { contact_time: tc, restitution, dt: tc / 20.0, clamp, max_overlap: 0.5, contact_stats: false };
+    let config = MdConfig { contact_time: tc, restitution, dt: tc / 20.0, clamp, max_overlap: 0.5, contact_stats };
     let t_end = 8.0 * theory::enskog_time(D, nu, 1.0, 1.0, 1.0);
     let mut whole = MdEngine::<D>::new(&state, config).unwrap();
     // Interrupted at uneven step counts, each time through a file image.
@@ -23,6 +22,12 @@ fn check<const D: usize>(n: usize, nu: f64, restitution: f64, clamp: bool) {
     assert!(whole.neighbour_rebuilds() > 3 && whole.collisions() > n as u64, "the run must rebuild and collide");
     assert_eq!(resumed.steps(), whole.steps());
     assert_eq!(resumed.multi_contact_fraction().to_bits(), whole.multi_contact_fraction().to_bits());
+    // The snapshots compared hold the contacts' opening steps and both
+    // histograms of the contact statistics; they must have counted.
+    assert_eq!(resumed.contact_times(), whole.contact_times());
+    if let Some((durations, openings)) = resumed.contact_times() {
+        assert!(durations.count() > n as u64 / 2 && openings.count() > n as u64 / 2);
+    }
     // And the same by collision targets.
     let c = whole.collisions() + n as u64;
     advance_both(&mut whole, resumed, Target::Collisions(c), 7, |chunk| chunk);
@@ -30,12 +35,12 @@ fn check<const D: usize>(n: usize, nu: f64, restitution: f64, clamp: bool) {
 
 #[test]
 fn a_resumed_3d_gas_takes_the_same_steps() {
-    check::<3>(1000, 0.3, 0.7, false);
+    check::<3>(1000, 0.3, 0.7, false, false);
 }
 
 #[test]
 fn a_resumed_2d_gas_takes_the_same_steps() {
-    check::<2>(800, 0.4, 0.5, true);
+    check::<2>(800, 0.4, 0.5, true, false);
 }
 
 #[test]
@@ -57,23 +62,5 @@ fn a_snapshot_of_the_other_dimension_is_refused() {
 
 #[test]
 fn a_resumed_gas_keeps_its_contact_statistics() {
-    // `advance_both` compares the snapshots, which hold the open contacts'
-    // opening steps and both histograms.
-    let state = lattice_start::<3>(500, 0.3, 5);
-    let tc = 0.3 * theory::enskog_time(3, 0.3, 1.0, 1.0, 1.0);
-    let config = MdConfig {
-        contact_time: tc,
-        restitution: 0.7,
-        dt: tc / 20.0,
-        clamp: false,
-        max_overlap: 0.5,
-        contact_stats: true,
-    };
-    let mut whole = MdEngine::<3>::new(&state, config).unwrap();
-    let resumed = MdEngine::<3>::new(&state, config).unwrap();
-    let t_end = 8.0 * theory::enskog_time(3, 0.3, 1.0, 1.0, 1.0);
-    let resumed = advance_both(&mut whole, resumed, Target::Time(t_end), 1, |chunk| chunk * 3 + 1);
-    let (durations, openings) = resumed.contact_times().expect("kept");
-    assert!(durations.count() > 500 && openings.count() > 500);
-    assert_eq!(Some((durations, openings)), whole.contact_times());
+    check::<3>(500, 0.3, 0.7, false, true);
 }

@@ -16,6 +16,11 @@ fn bits<const D: usize>(md: &MdEngine<D>) -> Vec<u64> {
     out
 }
 
+/// Unclamped, `spc` steps per contact.
+fn config(tc: f64, r: f64, spc: f64, contact_stats: bool) -> MdConfig {
+    MdConfig { contact_time: tc, restitution: r, dt: tc / spc, clamp: false, max_overlap: 0.5, contact_stats }
+}
+
 /// Durations and times between openings.
 type Times = Option<(TimeHistogram, TimeHistogram)>;
 
@@ -27,14 +32,7 @@ fn run(threads: usize, stats: bool) -> (Vec<u64>, Times, [u64; 4], u64) {
     let (n, nu) = (4000, 0.3);
     let state = lattice_start::<3>(n, nu, 21);
     let tc = 0.3 * theory::enskog_time(3, nu, 1.0, 1.0, 1.0);
-    let config = MdConfig {
-        contact_time: tc,
-        restitution: 0.7,
-        dt: tc / 30.0,
-        clamp: false,
-        max_overlap: 0.5,
-        contact_stats: stats,
-    };
+    let config = config(tc, 0.7, 30.0, stats);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let mut md = MdEngine::new(&state, config).unwrap();
@@ -69,14 +67,7 @@ fn a_binary_contact_lasts_t_c_to_within_a_step() {
     let state = lattice_start::<3>(n, nu, 7);
     let t_e = theory::enskog_time(3, nu, 1.0, 1.0, 1.0);
     let tc = 0.05 * t_e;
-    let config = MdConfig {
-        contact_time: tc,
-        restitution: 0.99,
-        dt: tc / 50.0,
-        clamp: false,
-        max_overlap: 0.5,
-        contact_stats: true,
-    };
+    let config = config(tc, 0.99, 50.0, true);
     let mut md = MdEngine::new(&state, config).unwrap();
     md.advance(Target::Time(5.0 * t_e)).unwrap();
     let (durations, openings) = md.contact_times().unwrap();
