@@ -43,7 +43,7 @@ pub fn soft_thermalize<const D: usize>(
 ) -> Result<SoftStart<D>, EngineError> {
     let law = ContactLaw::new(config.contact_time, config.restitution, state.mass, config.clamp)?;
     let contact_time = PI / law.natural_frequency();
-    let elastic = MdConfig { contact_time, restitution: 1.0, ..config };
+    let elastic = MdConfig { contact_time, restitution: 1.0, contact_stats: false, ..config };
     let mut md = MdEngine::new(state, elastic)?;
     md.advance(Target::Collisions(contacts))?;
     let mut start = md.state();

@@ -176,7 +176,7 @@ pub fn failed_start(kind: EngineKind, e: hardsoft_core::EngineError) -> crate::d
         EngineKind::Md => {
             let mut h = hardsoft_series::BASE_COLUMNS.to_vec();
             h.extend_from_slice(&crate::driver::ENGINE_COLUMNS);
-            h.extend(<MdColumns as Columns<MdEngine<3>>>::names(&MdColumns { k0: f64::NAN }));
+            h.extend(<MdColumns as Columns<MdEngine<3>>>::names(&MdColumns { k0: f64::NAN, numbers: None }));
             h
         }
         _ => hardsoft_reference::COLUMNS.to_vec(),
