@@ -643,6 +643,8 @@ fn real_main() -> anyhow::Result<bool> {
                 let (_, s) = scenes::load(name)?;
                 println!("{name:<14} {}", s.description.as_deref().unwrap_or(""));
             }
+            let (map, members) = calibrate::MAP;
+            println!("{map:<14} (hardsoft calibrate only) the map of alpha: {}", members.join(", "));
             for (name, parts) in report::COMPOSITES {
                 println!("{name:<14} (hardsoft report only) the report of {}", parts.join(" and "));
             }
@@ -677,6 +679,11 @@ fn real_main() -> anyhow::Result<bool> {
         Command::Calibrate { scene, out, force, quiet, shard, strict, sets } => {
             if let Some(shard) = shard {
                 println!("{}", calibrate::calibrate_share(&scene, &sets.set, out.as_deref(), shard, !quiet)?);
+                return Ok(true);
+            }
+            if calibrate::is_map(&scene) {
+                let out = out.unwrap_or_else(|| calibrate::default_out(&scene));
+                print!("{}", calibrate::calibrate_map(&sets.set, &out, !quiet)?);
                 return Ok(true);
             }
             let (name, scene) = scenes::load_with(&scene, &sets.set)?;

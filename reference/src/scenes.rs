@@ -23,6 +23,15 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("fig1-saturation", include_str!("../scenes/fig1-saturation.toml")),
     ("fig2-left", include_str!("../scenes/fig2-left.toml")),
     ("fig2-right", include_str!("../scenes/fig2-right.toml")),
+    // The map of alpha (`hardsoft calibrate calibrate-map`): one calibration
+    // per contact time of the main grid, side lines in N, a 2D block.
+    ("calibrate-map-tc0.03", include_str!("../scenes/calibrate-map-tc0.03.toml")),
+    ("calibrate-map-tc0.1", include_str!("../scenes/calibrate-map-tc0.1.toml")),
+    ("calibrate-map-tc0.3", include_str!("../scenes/calibrate-map-tc0.3.toml")),
+    ("calibrate-map-tc1", include_str!("../scenes/calibrate-map-tc1.toml")),
+    ("calibrate-map-n1000", include_str!("../scenes/calibrate-map-n1000.toml")),
+    ("calibrate-map-n8000", include_str!("../scenes/calibrate-map-n8000.toml")),
+    ("calibrate-map-2d", include_str!("../scenes/calibrate-map-2d.toml")),
     // The measurement behind the ED-against-J checks (docs/physics.md).
     ("j-error", include_str!("../scenes/j-error.toml")),
 ];

@@ -63,25 +63,7 @@ pub struct RunData {
     pub scene_toml: String,
 }
 
-/// Whether `dir` holds a finished run of exactly `scene` (same resolved TOML).
-pub fn finished_run_of(dir: &Path, scene: &Scene) -> bool {
-    let same = std::fs::read_to_string(dir.join("scene.toml")).is_ok_and(|t| t == scene.to_toml());
-    same && read_summary(dir).is_ok_and(|s| s.status().is_ok())
-}
-
-/// The first engine error of a run of exactly `scene` in `dir` that
-/// stopped (a guard's diagnosis kept in `summary.json`); `None` when there
-/// is no such run or it finished.
-pub fn failed_run_of(dir: &Path, scene: &Scene) -> Option<String> {
-    let same = std::fs::read_to_string(dir.join("scene.toml")).is_ok_and(|t| t == scene.to_toml());
-    let summary = read_summary(dir).ok().filter(|s| same && !s.status().is_ok())?;
-    let errors = summary
-        .cases()
-        .iter()
-        .flat_map(|c| c.engines.values())
-        .flat_map(|e| std::iter::once(e.error.clone()).chain(e.replicas.iter().map(|r| r.error.clone())).flatten());
-    Some(errors.into_iter().next().unwrap_or_else(|| "the run stopped".into()))
-}
+pub use hardsoft_series::summary::{failed_run_of, finished_run_of};
 
 /// Reads a run folder. `recorded` gives, per engine name, a folder holding
 /// that engine's series in place of the run's (same layout and columns).

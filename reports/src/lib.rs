@@ -8,6 +8,7 @@
 
 pub mod analysis;
 pub mod calibration;
+pub mod calibration_map;
 pub mod contacts;
 pub mod data;
 pub mod growth;
@@ -44,6 +45,8 @@ pub struct Plan {
     pub quick: bool,
     pub runs: Vec<PlannedRun>,
     pub calibration_dir: Option<PathBuf>,
+    /// A folder of `hardsoft calibrate calibrate-map`.
+    pub calibration_map_dir: Option<PathBuf>,
     pub stress_dir: Option<PathBuf>,
     /// Every image embedded in `report.html` (`hardsoft report --single-file`).
     pub single_file: bool,
@@ -121,6 +124,9 @@ pub fn render(plan: &Plan, started: Instant) -> anyhow::Result<ReportResult> {
     body.splice(0..0, growth);
     if let Some(dir) = &plan.calibration_dir {
         body.extend(calibration::sections(dir, &plots, &mut findings)?);
+    }
+    if let Some(dir) = &plan.calibration_map_dir {
+        body.extend(calibration_map::sections(dir, &plots, &mut findings)?);
     }
     if let Some(dir) = &plan.stress_dir {
         body.extend(stress::sections(dir, &plots, &mut findings)?);

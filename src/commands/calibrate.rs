@@ -7,6 +7,7 @@ use anyhow::{bail, Context};
 pub use hardsoft_checks::calibration::describe;
 use hardsoft_checks::calibration::{self, CalibrationRecord, Point, PointRecord, Skipped, COLUMNS};
 use hardsoft_checks::calibration_layout::{self as layout, PlannedRun};
+use hardsoft_checks::calibration_map::{MapMember, MapRecord, MAP_FILE};
 use hardsoft_core::scene::Calibrate;
 use hardsoft_core::Scene;
 use hardsoft_reports::data::{failed_run_of, finished_run_of};
@@ -28,8 +29,72 @@ fn planned(name: &str, r: PlannedRun) -> Planned {
     Planned { name: name.to_string(), scene: r.scene, dir: r.dir }
 }
 
+/// The map of `α`: calibrations of several scenes, each into its own
+/// folder below the map's (docs/manual.md, "The map of α").
+pub const MAP: (&str, &[&str]) = (
+    "calibrate-map",
+    &[
+        "calibrate-map-tc0.3",
+        "calibrate-map-tc1",
+        "calibrate-map-n1000",
+        "calibrate-map-2d",
+        "calibrate-map-n8000",
+        "calibrate-map-tc0.1",
+        "calibrate-map-tc0.03",
+    ],
+);
+
+pub fn is_map(spec: &str) -> bool {
+    spec == MAP.0
+}
+
+/// The map's calibrations with `--set` applied, checked.
+fn map_members(sets: &[String]) -> anyhow::Result<Vec<(String, Scene)>> {
+    MAP.1
+        .iter()
+        .map(|m| {
+            let (name, scene) = hardsoft_reference::scenes::load_with(m, sets)?;
+            settings(&scene)?;
+            Ok((name, scene))
+        })
+        .collect()
+}
+
+/// `hardsoft calibrate calibrate-map`: writes `calibration-map.json`, then
+/// calibrates each member into `out/<member>/` (finished runs are reused,
+/// so running it again continues where it stopped). Returns the lines to
+/// print.
+pub fn calibrate_map(sets: &[String], out: &Path, progress: bool) -> anyhow::Result<String> {
+    let members = map_members(sets)?;
+    let record = MapRecord {
+        format_version: 1,
+        name: MAP.0.to_string(),
+        members: members.iter().map(|(n, s)| MapMember { name: n.clone(), scene_toml: s.to_toml() }).collect(),
+    };
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    write_record(&out.join(MAP_FILE), &record)?;
+    let mut lines = String::new();
+    for (name, scene) in &members {
+        lines.push_str(&format!("{name}:\n"));
+        match calibrate(name, scene, &out.join(name), true, progress) {
+            Ok(done) => lines.push_str(&calibration::describe(&done.points, &done.skipped)),
+            // Every point of the member stopped (soft spheres overlapping
+            // beyond max_overlap): a finding of the map, not its failure.
+            Err(e) if e.to_string().starts_with("no point of the calibration") => {
+                lines.push_str(&format!("{e:#}\n"));
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    lines.push_str(&format!("report it with: hardsoft report {}\n", out.display()));
+    Ok(lines)
+}
+
 /// The default output folder of the calibration of the scene `name`.
 pub fn default_out(name: &str) -> PathBuf {
+    if is_map(name) {
+        return PathBuf::from("runs").join(name);
+    }
     PathBuf::from("runs").join(format!("calibrate-{name}"))
 }
 
@@ -38,6 +103,15 @@ pub fn default_out(name: &str) -> PathBuf {
 /// `sets`: the one plan of both `--shard K/M` and `hardsoft slurm`.
 /// Creates nothing.
 pub fn share_plan(spec: &str, sets: &[String], out: Option<&Path>) -> anyhow::Result<SharePlan> {
+    if is_map(spec) {
+        let out = out.map_or_else(|| default_out(spec), Path::to_path_buf);
+        let mut runs = Vec::new();
+        for (name, _) in map_members(sets)? {
+            runs.extend(share_plan(&name, sets, Some(&out.join(&name)))?.runs);
+        }
+        let args = sets.iter().flat_map(|s| ["--set".to_string(), s.clone()]).collect();
+        return Ok(SharePlan { command: "calibrate", spec: spec.to_string(), out, runs, args });
+    }
     let (name, scene) = hardsoft_reference::scenes::load_with(spec, sets)?;
     let out = out.map_or_else(|| default_out(&name), Path::to_path_buf);
     let cal = settings(&scene)?;
@@ -45,6 +119,7 @@ pub fn share_plan(spec: &str, sets: &[String], out: Option<&Path>) -> anyhow::Re
     for (_, point) in layout::plan(&scene, &cal, &out) {
         runs.extend(point.mds.into_iter().map(|(_, md)| planned(&name, md)));
         runs.extend(point.eds.into_iter().map(|e| planned(&name, e.ed)));
+        runs.extend(point.contacts.into_iter().map(|c| planned(&name, c)));
     }
     let args = sets.iter().flat_map(|s| ["--set".to_string(), s.clone()]).collect();
     Ok(SharePlan { command: "calibrate", spec: spec.to_string(), out, runs, args })
@@ -87,7 +162,13 @@ pub fn calibrate(name: &str, scene: &Scene, out: &Path, force: bool, progress: b
                 skipped.push(Skipped::new(&sub, start.name(), "md", why));
             }
         }
-        for e in &runs.eds {
+        for c in &runs.contacts {
+            // Not needed for the fit: a stop only leaves the statistics out.
+            if let Some(why) = ensure(name, c, progress)? {
+                eprintln!("the contact statistics of {} stopped: {why}", c.dir.display());
+            }
+        }
+        for e in runs.eds.iter().filter(|_| stopped.len() < runs.mds.len()) {
             if let Some(why) = ensure(name, &e.ed, progress)? {
                 skipped.push(Skipped::new(&sub, "shared", "ed", why));
                 continue;

@@ -126,22 +126,34 @@ struct Target {
     out: PathBuf,
     calibration_dir: bool,
     stress_dir: bool,
+    map_dir: bool,
 }
 
 fn target(spec: &str, opts: &ReportOptions) -> anyhow::Result<Target> {
     let spec = ALIASES.iter().find(|(a, _)| *a == spec).map(|(_, n)| *n).unwrap_or(spec);
     let path = Path::new(spec);
-    let calibration_dir = calibration::is_calibration_dir(path);
-    let stress_dir = !calibration_dir && stress::is_stress_dir(path);
-    let (name, inputs) = resolve(spec, path, calibration_dir || stress_dir, &opts.sets)?;
+    let map_dir = hardsoft_checks::calibration_map::is_map_dir(path);
+    let calibration_dir = !map_dir && calibration::is_calibration_dir(path);
+    let stress_dir = !calibration_dir && !map_dir && stress::is_stress_dir(path);
+    let special = calibration_dir || stress_dir || map_dir;
+    let (name, inputs) = resolve(spec, path, special, &opts.sets)?;
     let out = match (&opts.out, inputs.first()) {
         (Some(o), _) => o.clone(),
         (None, Some(Input::RunDir(p))) => p.clone(),
-        (None, None) if calibration_dir || stress_dir => path.to_path_buf(),
+        (None, None) if special => path.to_path_buf(),
         _ => PathBuf::from("reports").join(if opts.quick { format!("{name}-quick") } else { name.clone() }),
     };
     check_out(&out)?;
-    Ok(Target { spec: spec.to_string(), path: path.to_path_buf(), name, inputs, out, calibration_dir, stress_dir })
+    Ok(Target {
+        spec: spec.to_string(),
+        path: path.to_path_buf(),
+        name,
+        inputs,
+        out,
+        calibration_dir,
+        stress_dir,
+        map_dir,
+    })
 }
 
 /// The scene a report runs for `s` (`--quick` makes it smaller), and the note that says so.
@@ -218,7 +230,7 @@ pub fn report_share(spec: &str, opts: &ReportOptions, shard: Shard) -> anyhow::R
 /// finished run folder.
 pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> {
     let started = Instant::now();
-    let Target { spec, path, name, inputs, out, calibration_dir, stress_dir } = target(spec, opts)?;
+    let Target { spec, path, name, inputs, out, calibration_dir, stress_dir, map_dir } = target(spec, opts)?;
     // One command at a time in the report's folder (it creates it).
     let _lock = hardsoft_series::FolderLock::take(&out)?;
     if inputs.len() > 1 {
@@ -259,6 +271,7 @@ pub fn report(spec: &str, opts: &ReportOptions) -> anyhow::Result<ReportResult> 
         quick: opts.quick,
         runs,
         calibration_dir: calibration_dir.then(|| path.clone()),
+        calibration_map_dir: map_dir.then(|| path.clone()),
         stress_dir: stress_dir.then(|| path.clone()),
         single_file: opts.single_file,
     };

@@ -135,8 +135,16 @@ pub fn run_share(plan: &SharePlan, shard: Shard, progress: bool, rerun_reference
             shard_deal: Some(part),
             ..RunOptions::new(&dir)
         };
-        run::run(&r.name, &r.scene, &opts).with_context(|| format!("shard {shard} of {}", r.dir.display()))?;
-        Ok(())
+        match run::run(&r.name, &r.scene, &opts) {
+            // A run a guard stops (an unphysical soft-sphere overlap of a
+            // calibration point) stops early: the command without --shard
+            // runs it whole and records the stop, as it would unsharded.
+            Err(e) if hardsoft_series::refusal::is_guard_stop(&e) => {
+                eprintln!("shard {shard} of {} stopped: {e:#}", r.dir.display());
+                Ok(())
+            }
+            other => other.map(|_| ()).with_context(|| format!("shard {shard} of {}", r.dir.display())),
+        }
     })?;
     let mut s = format!(
         "shard {shard} done in {}; once all {} shards are done, merge each run and then run the command again \

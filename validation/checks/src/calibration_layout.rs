@@ -45,6 +45,10 @@ pub struct PlannedRun {
 pub struct PointRuns {
     pub mds: Vec<(MdStart, PlannedRun)>,
     pub eds: Vec<EdRuns>,
+    /// With `[calibrate] contacts`: per contact time, ED (TC at the MD's
+    /// `t_c`, α = 1) and MD (the first start) from replica 0's state with
+    /// `[observe] contacts`, in `contacts-tau_c0-<τ_c(0)>/`.
+    pub contacts: Vec<PlannedRun>,
 }
 
 /// The ED `α` grid of one `[md]` contact time, and the MD case each start
@@ -60,7 +64,8 @@ pub fn point_runs(scene: &Scene, cal: &Calibrate, dir: &Path) -> PointRuns {
     let te0 = scene.enskog_time0();
     let mut mds = Vec::new();
     let mut eds: Vec<EdRuns> = Vec::new();
-    for start in starts(scene, cal) {
+    let mut contacts = Vec::new();
+    for (k, start) in starts(scene, cal).into_iter().enumerate() {
         let mut md_scene = scene.clone();
         md_scene.engines = vec![EngineKind::Md];
         md_scene.md.start = start;
@@ -78,10 +83,21 @@ pub fn point_runs(scene: &Scene, cal: &Calibrate, dir: &Path) -> PointRuns {
                 eds.push(EdRuns { ed: PlannedRun { scene: ed_scene, dir: ed_dir }, md_cases: Vec::new() });
             }
             eds[i].md_cases.push((start, case.scene.clone(), case_dir));
+            if cal.contacts && k == 0 {
+                let tc = case.scene.md_contact_time().expect("validated: [md] contact time");
+                let mut c = case.scene.clone();
+                c.engines = vec![EngineKind::Ed, EngineKind::Md];
+                c.replicas = 1;
+                c.observe.contacts = true;
+                c.ed.tau_c0 = None;
+                c.ed.contact_time = Some(Param::One(tc));
+                let dir = dir.join(format!("contacts-tau_c0-{}", tc / te0));
+                contacts.push(PlannedRun { scene: c, dir });
+            }
         }
         mds.push((start, PlannedRun { scene: md_scene, dir: md_dir }));
     }
-    PointRuns { mds, eds }
+    PointRuns { mds, eds, contacts }
 }
 
 /// Every point of the calibration of `scene` into `out`: its scene and runs.

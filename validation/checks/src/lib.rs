@@ -4,6 +4,7 @@
 
 pub mod calibration;
 pub mod calibration_layout;
+pub mod calibration_map;
 pub mod gates;
 pub mod jcheck;
 pub mod theory;
