@@ -136,6 +136,11 @@ pub struct Calibrate {
     /// ED runs; default: the scene's own `[md] start`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub start: Option<OneOrList<MdStart>>,
+    /// Also run, per point and contact time, ED and MD at the same `t_c`
+    /// from replica 0's state with `[observe] contacts`: why the two
+    /// models cool differently, side by side in the report.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub contacts: bool,
 }
 
 /// A key that takes one value or a list of them (written back as it was
@@ -233,6 +238,7 @@ impl Default for Calibrate {
             restitution: Vec::new(),
             energy: OneOrList::default(),
             start: None,
+            contacts: false,
         }
     }
 }
