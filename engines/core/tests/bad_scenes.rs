@@ -40,6 +40,11 @@ fn table() -> Vec<(&'static str, String, Vec<&'static str>)> {
         ("calibrate alpha not increasing", format!("{BASE}replicas = 4\nengines = [\"ed\", \"md\"]\n{stop}[md]\ntau_c0 = 0.1\n[calibrate]\nalpha = [0.5, 0.3, 0.7, 1.0]\n"), vec!["`calibrate.alpha = [0.5, 0.3, 0.7, 1.0]`", "increasing"]),
         ("calibrate with few replicas", format!("{BASE}replicas = 2\nengines = [\"ed\", \"md\"]\n{stop}[md]\ntau_c0 = 0.1\n[calibrate]\n"), vec!["`replicas = 2`", "at least 4 for calibrate"]),
         ("calibrate without md", format!("{BASE}replicas = 4\n{stop}[calibrate]\n"), vec!["`engines = [\"ed\"]`", "must include \"md\""]),
+        ("soft start without an engine that uses it", format!("{BASE}{stop}[md]\ntau_c0 = 0.1\nstart = \"soft-thermalized\"\n"), vec!["`md.start = \"soft-thermalized\"`", "ED always starts"]),
+        ("unknown md start", format!("{BASE}engines = [\"md\"]\n{stop}[md]\ntau_c0 = 0.1\nstart = \"relaxed\"\n"), vec!["unknown variant `relaxed`", "shared", "soft-thermalized"]),
+        ("calibrate energy twice", format!("{BASE}replicas = 4\nengines = [\"ed\", \"md\"]\n{stop}[md]\ntau_c0 = 0.1\n[calibrate]\nenergy = [\"total\", \"total\"]\n"), vec!["calibrate.energy", "each energy once"]),
+        ("calibrate unknown energy in a list", format!("{BASE}replicas = 4\nengines = [\"ed\", \"md\"]\n{stop}[md]\ntau_c0 = 0.1\n[calibrate]\nenergy = [\"kinetic\", \"free\"]\n"), vec!["unknown variant `free`", "kinetic", "total"]),
+        ("calibrate no start", format!("{BASE}replicas = 4\nengines = [\"ed\", \"md\"]\n{stop}[md]\ntau_c0 = 0.1\n[calibrate]\nstart = []\n"), vec!["`calibrate.start = []`", "at least one"]),
         ("calibrate at a bad restitution", format!("{BASE}replicas = 4\nengines = [\"ed\", \"md\"]\n{stop}[md]\ntau_c0 = 0.1\n[calibrate]\nrestitution = [1.5]\n"), vec!["`calibrate.restitution = 1.5`", "invalid scene"]),
         ("zero wall budget", format!("{BASE}{stop}[limits]\nwall_minutes = 0\n"), vec!["`limits.wall_minutes = 0`", "positive number of minutes"]),
         ("cluster gap above 1", format!("{BASE}{stop}[observe]\nclusters = true\ncluster_gap = 1.5\n"), vec!["`observe.cluster_gap = 1.5`", "(0, 1]", "units of σ"]),
@@ -84,4 +89,24 @@ fn the_contacts_key_is_written_only_when_on() {
     assert!(on.to_toml().contains("contacts = true"));
     assert_eq!(Scene::from_toml(&on.to_toml()).unwrap(), on);
     assert!(on.md_config().unwrap().contact_stats);
+}
+
+#[test]
+fn the_new_md_and_calibrate_keys_keep_older_scenes_byte_identical() {
+    let base =
+        format!("{BASE}replicas = 4\nengines = [\"ed\", \"md\"]\n[stop]\ntau = 1.0\n[md]\ntau_c0 = 0.1\n[calibrate]\n");
+    let old = Scene::from_toml(&base).unwrap().to_toml();
+    assert!(!old.contains("start") && !old.contains("energy") && !old.contains("contacts"), "{old}");
+    let one = Scene::from_toml(&format!("{base}energy = \"total\"\n")).unwrap();
+    assert!(one.to_toml().contains("energy = \"total\""), "one value is written as a value");
+    let two = Scene::from_toml(&format!(
+        "{base}energy = [\"kinetic\", \"total\"]\nstart = [\"shared\", \"soft-thermalized\"]\n"
+    ))
+    .unwrap();
+    let again = Scene::from_toml(&two.to_toml()).unwrap();
+    assert_eq!(two, again, "lists round-trip");
+    assert_eq!(two.calibrate.as_ref().unwrap().energy.0.len(), 2);
+    let soft =
+        Scene::from_toml(&base.replace("tau_c0 = 0.1\n", "tau_c0 = 0.1\nstart = \"soft-thermalized\"\n")).unwrap();
+    assert!(soft.to_toml().contains("start = \"soft-thermalized\""));
 }

@@ -231,7 +231,7 @@ impl Law {
 }
 
 /// Inverse of a symmetric positive 3×3 matrix (cofactors); `None` when
-/// singular.
+/// singular to round-off.
 fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
     let c = |i: usize, j: usize| {
         let (r0, r1) = ((i + 1) % 3, (i + 2) % 3);
@@ -239,7 +239,10 @@ fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
         m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
     };
     let det = m[0][0] * c(0, 0) + m[0][1] * c(0, 1) + m[0][2] * c(0, 2);
-    if !(det.is_finite() && det.abs() > 1e-300) {
+    // Relative to the diagonal's product: collinear columns (one τ_c(0)
+    // only) leave a determinant of round-off size.
+    let scale = (m[0][0] * m[1][1] * m[2][2]).abs();
+    if !(det.is_finite() && det.abs() > 1e-10 * scale) {
         return None;
     }
     let mut inv = [[0.0; 3]; 3];

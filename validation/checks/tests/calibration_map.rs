@@ -1,0 +1,116 @@
+//! The law of the calibration map: fitted on synthetic points drawn from a
+//! known law with known errors, it recovers the law within its own error
+//! bars and predicts held-out points with z of order one; a law that is
+//! wrong shows in the held-out z. `X` is the Enskog frequency's
+//! sensitivity to the diameter times the penetration per `τ_c(0)`.
+
+use hardsoft_checks::calibration::{Fit, Point};
+use hardsoft_checks::calibration_map::{fit_law, is_training, law_variable, MapPoint, Role};
+use hardsoft_core::Scene;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+
+fn gas(nu: f64) -> Scene {
+    Scene::from_toml(&format!(
+        "dim = 3\nparticles = 2197\nvolume_fraction = {nu}\nrestitution = 0.99\n[stop]\ntau = 10.0\n"
+    ))
+    .unwrap()
+}
+
+fn point(nu: f64, tau_c0: f64, alpha: f64, se: f64) -> MapPoint {
+    let fit = Fit { alpha, lo: alpha - 2.0 * se, hi: alpha + 2.0 * se, se, objective: 0.0, at_grid_edge: false };
+    MapPoint {
+        member: "synthetic".into(),
+        dim: 3,
+        particles: 2197,
+        replicas: 8,
+        role: Role::Main,
+        point: Point {
+            tau_c0,
+            volume_fraction: nu,
+            restitution: 0.99,
+            contact_time: 0.0,
+            fit,
+            tau_window: [0.0, 10.0],
+            samples: 40,
+            md_multi_contact_fraction: 0.0,
+            ed_tc_elastic_fraction_alpha1: None,
+            ed_tc_elastic_fraction_alpha: 0.0,
+            md_max_excess: 0.0,
+            ed_max_excess_alpha1: None,
+            start: "shared",
+            energy: "kinetic",
+        },
+        x: law_variable(&gas(nu)),
+    }
+}
+
+const NUS: [f64; 9] = [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45];
+
+/// Points of `truth` at every ν and three contact times, with Gaussian
+/// errors of standard deviation `se`.
+fn synthetic(truth: impl Fn(f64, f64) -> f64, se: f64, seed: u64) -> Vec<MapPoint> {
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let mut out = Vec::new();
+    for tc in [0.1, 0.3, 1.0] {
+        for nu in NUS {
+            let x = law_variable(&gas(nu));
+            // Box–Muller.
+            let (u1, u2): (f64, f64) = (rng.random(), rng.random());
+            let z = (-2.0 * (1.0 - u1).ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+            out.push(point(nu, tc, truth(x, tc) + se * z, se));
+        }
+    }
+    out
+}
+
+#[test]
+fn the_variable_falls_with_density_and_is_about_unity_at_a_quarter() {
+    // X = S(ν) √(T/m) t_E(0)/σ: the penetration per τ_c(0) falls as 1/(ν g),
+    // faster than S grows.
+    let x: Vec<f64> = NUS.iter().map(|&nu| law_variable(&gas(nu))).collect();
+    assert!(x.windows(2).all(|w| w[1] < w[0]), "{x:?}");
+    assert!((0.3..3.0).contains(&x[4]), "X(0.25) = {}", x[4]);
+}
+
+#[test]
+fn a_true_law_is_recovered_and_predicts_the_held_out_points() {
+    let truth = |x: f64, tc: f64| 0.13 + 0.165 * x - 0.03 * tc;
+    for seed in 0..20 {
+        let pts = synthetic(truth, 0.006, seed);
+        let refs: Vec<&MapPoint> = pts.iter().collect();
+        let t = fit_law(&refs, is_training).expect("12 training points fix three coefficients");
+        assert_eq!(t.law.fitted_on, 12);
+        // Within 4 standard errors (20 seeds × 3 coefficients: a 4σ miss
+        // has probability 6e-5 each).
+        for (k, want) in [0.13, 0.165, -0.03].into_iter().enumerate() {
+            assert!((t.law.coef[k] - want).abs() < 4.0 * t.law.se[k], "seed {seed}: coef {k} {:?}", t.law);
+        }
+        assert_eq!(t.predictions.len(), 15);
+        let rms = (t.predictions.iter().map(|q| q.3 * q.3).sum::<f64>() / 15.0).sqrt();
+        // 15 held-out z of unit variance: rms within [0.4, 1.7] at far
+        // beyond 3σ of its sampling spread.
+        assert!((0.4..1.7).contains(&rms), "seed {seed}: rms z = {rms}");
+    }
+}
+
+#[test]
+fn a_wrong_law_shows_in_the_held_out_points() {
+    // Truth quadratic in X: the linear law fitted on every second ν misses
+    // the low-density end it extrapolates to.
+    let truth = |x: f64, tc: f64| 0.13 + 0.02 * x * x * x - 0.03 * tc;
+    let pts = synthetic(truth, 0.006, 7);
+    let refs: Vec<&MapPoint> = pts.iter().collect();
+    let t = fit_law(&refs, is_training).unwrap();
+    let worst = t.predictions.iter().map(|q| q.3.abs()).fold(0.0, f64::max);
+    assert!(worst > 5.0, "worst held-out |z| = {worst}");
+}
+
+#[test]
+fn too_few_or_degenerate_training_points_give_no_law() {
+    let one_tc: Vec<MapPoint> = NUS.iter().map(|&nu| point(nu, 0.3, 0.3, 0.01)).collect();
+    let refs: Vec<&MapPoint> = one_tc.iter().collect();
+    assert!(fit_law(&refs, is_training).is_none(), "one τ_c(0) cannot fix c");
+    let three: Vec<&MapPoint> = refs.iter().copied().take(3).collect();
+    assert!(fit_law(&three, |_| true).is_none());
+}
