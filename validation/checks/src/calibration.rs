@@ -257,11 +257,10 @@ pub struct Skipped {
 
 impl Skipped {
     pub fn new(scene: &Scene, start: &str, engine: &str, reason: String) -> Self {
-        let te0 = scene.enskog_time0();
         Self {
             volume_fraction: scene.volume_fraction,
             restitution: scene.restitution,
-            tau_c0: scene.cases().iter().filter_map(|c| c.scene.md_contact_time()).map(|t| t / te0).collect(),
+            tau_c0: scene.cases().iter().map(|c| crate::calibration_layout::tau_c0_of(&c.scene)).collect(),
             start: start.into(),
             engine: engine.into(),
             reason,
@@ -371,7 +370,6 @@ pub fn analyse(
     ed_dir: &Path,
 ) -> anyhow::Result<Point> {
     let m = scene.replicas;
-    let te0 = scene.enskog_time0();
     let case_dir = md_case_dir;
     let tc = case_scene.md_contact_time().expect("validated: [md] contact time");
     let md = replica_series(case_dir, m, "md")?;
@@ -427,7 +425,7 @@ pub fn analyse(
         .min_by(|&a, &b| (cal.alpha[a] - fit.alpha).abs().total_cmp(&(cal.alpha[b] - fit.alpha).abs()))
         .expect("non-empty grid");
     Ok(Point {
-        tau_c0: tc / te0,
+        tau_c0: crate::calibration_layout::tau_c0_of(case_scene),
         volume_fraction: scene.volume_fraction,
         restitution: scene.restitution,
         contact_time: tc,

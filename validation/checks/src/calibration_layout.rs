@@ -25,6 +25,15 @@ pub fn point(scene: &Scene, (nu, r): (f64, f64), out: &Path) -> (Scene, PathBuf)
     (sub, out.join(format!("nu{nu}-r{r}")))
 }
 
+/// `τ_c(0)` of an MD case: the value the scene gives (`[md] tau_c0`, so
+/// 0.3 stays 0.3 at every ν), else `t_c/t_E(0)`.
+pub fn tau_c0_of(case: &Scene) -> f64 {
+    match &case.md.tau_c0 {
+        Some(p) => p.first(),
+        None => case.md_contact_time().expect("validated: [md] contact time") / case.enskog_time0(),
+    }
+}
+
 /// The MD starts a calibration fits: `[calibrate] start`, else the
 /// scene's own `[md] start`.
 pub fn starts(scene: &Scene, cal: &Calibrate) -> Vec<MdStart> {
@@ -61,7 +70,6 @@ pub struct EdRuns {
 
 /// The runs of the point `scene` (from [`point`]) in `dir`.
 pub fn point_runs(scene: &Scene, cal: &Calibrate, dir: &Path) -> PointRuns {
-    let te0 = scene.enskog_time0();
     let mut mds = Vec::new();
     let mut eds: Vec<EdRuns> = Vec::new();
     let mut contacts = Vec::new();
@@ -79,7 +87,7 @@ pub fn point_runs(scene: &Scene, cal: &Calibrate, dir: &Path) -> PointRuns {
                 ed_scene.md.start = MdStart::Shared;
                 ed_scene.ed.tau_c0 = None;
                 ed_scene.ed.contact_time = Some(Param::Many(cal.alpha.iter().map(|a| a * tc).collect()));
-                let ed_dir = dir.join(format!("ed-tau_c0-{}", tc / te0));
+                let ed_dir = dir.join(format!("ed-tau_c0-{}", tau_c0_of(&case.scene)));
                 eds.push(EdRuns { ed: PlannedRun { scene: ed_scene, dir: ed_dir }, md_cases: Vec::new() });
             }
             eds[i].md_cases.push((start, case.scene.clone(), case_dir));
@@ -91,7 +99,7 @@ pub fn point_runs(scene: &Scene, cal: &Calibrate, dir: &Path) -> PointRuns {
                 c.observe.contacts = true;
                 c.ed.tau_c0 = None;
                 c.ed.contact_time = Some(Param::One(tc));
-                let dir = dir.join(format!("contacts-tau_c0-{}", tc / te0));
+                let dir = dir.join(format!("contacts-tau_c0-{}", tau_c0_of(&case.scene)));
                 contacts.push(PlannedRun { scene: c, dir });
             }
         }
