@@ -86,13 +86,19 @@ pub fn sections(dir: &Path, plots: &Path, findings: &mut Vec<String>) -> anyhow:
     Ok(out)
 }
 
-/// Cost per member: engine core-hours of what has run, runs done of all.
+/// Cost per member: engine core-hours of what has run, runs done of all,
+/// and the member's whole cost extrapolated from the runs done (a rough
+/// estimate: runs at other densities cost alike within a factor 2).
 fn cost_table(data: &MapData, s: &mut Section) {
     s.table(
-        &["calibration", "runs finished or stopped", "engine core-hours so far"],
+        &["calibration", "runs finished or stopped", "engine core-hours so far", "whole member, extrapolated"],
         data.core_s_by_member
             .iter()
-            .map(|(n, c, done, all)| vec![n.clone(), format!("{done} of {all}"), format!("{:.3}", c / 3600.0)])
+            .map(|(n, c, done, all)| {
+                let whole =
+                    if *done > 0 { format!("{:.2}", c / 3600.0 * *all as f64 / *done as f64) } else { "–".into() };
+                vec![n.clone(), format!("{done} of {all}"), format!("{:.3}", c / 3600.0), whole]
+            })
             .collect(),
     );
 }
@@ -239,17 +245,31 @@ fn law_section(data: &MapData, tests: &[(&str, &str, Option<LawTest>)], s: &mut 
             data.points.iter().filter(|p| p.point.start == *st && p.point.energy == *en).collect();
         let mean_abs =
             t.predictions.iter().map(|q| (q.1 - pts[q.0].point.fit.alpha).abs()).sum::<f64>() / n.max(1) as f64;
+        // The same per kind of point: the law is made for the main grid;
+        // the side lines and the other dimension test how far it carries.
+        let by_role = [(Role::Main, "main grid"), (Role::Restitution, "r"), (Role::Size, "N"), (Role::OtherDim, "2D")]
+            .iter()
+            .filter_map(|(role, name)| {
+                let z: Vec<f64> = t.predictions.iter().filter(|q| pts[q.0].role == *role).map(|q| q.3).collect();
+                (!z.is_empty()).then(|| {
+                    let ok = z.iter().filter(|z| z.abs() <= 2.0).count();
+                    let worst = z.iter().fold(0.0f64, |m, z| m.max(z.abs()));
+                    format!("{name}: {ok} of {} within 2σ (largest |z| {worst:.1})", z.len())
+                })
+            })
+            .collect::<Vec<_>>()
+            .join("; ");
         let formula = format!("a = {a:.4} ± {sa:.4}, b = {b:.5} ± {sb:.5}, c = {c:.4} ± {sc:.4}");
         rows.push(vec![
             label(st, en),
             formula.clone(),
             format!("{} points, χ²/dof = {:.2}", t.law.fitted_on, t.law.chi2_red),
-            format!("{within} of {n} within 2σ; rms z = {rms:.2}"),
+            format!("{within} of {n} within 2σ; rms z = {rms:.2}. {by_role}"),
             format!("{mean_abs:.4}"),
         ]);
         findings.push(format!(
             "Calibration map ({}): α = a + b X + c τ_c(0) with {formula}; on {n} held-out points {within} lie within \
-             2σ of the prediction (rms z = {rms:.2}, mean |Δα| = {mean_abs:.4}).",
+             2σ of the prediction (rms z = {rms:.2}, mean |Δα| = {mean_abs:.4}; {by_role}).",
             label(st, en)
         ));
     }
