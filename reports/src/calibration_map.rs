@@ -59,6 +59,12 @@ pub fn sections(dir: &Path, plots: &Path, findings: &mut Vec<String>) -> anyhow:
         data.skipped.len(),
         data.pending.len(),
     ));
+    s.para(
+        "Two MD starts: shared (MD begins from ED's initial state) and soft-thermalized (that state run \
+         elastically as soft spheres first, md_start_state.txt; ED cannot start with overlaps and keeps the shared \
+         state, so with this start a replica's ED and MD runs do not begin from the same state). Two energies: the \
+         kinetic E and E_total = (K + U)/K(0), the springs' energy counted.",
+    );
     cost_table(&data, &mut s);
     if data.points.is_empty() {
         s.para("No point is fitted yet: run `hardsoft calibrate calibrate-map` (or its shards) first.");

@@ -116,6 +116,10 @@ pub fn render(plan: &Plan, started: Instant) -> anyhow::Result<ReportResult> {
             sections.extend(workprecision::sections(&wp, &w.settings, &plots, &stem("wp"), &prefix, &mut findings)?);
         }
         body.extend(sections);
+        if let Some(m) = run.provenance.as_ref().and_then(|p| p.md_start.as_ref()) {
+            // The engines of this run do not all start from one state.
+            findings.push(format!("{prefix}MD start {m}."));
+        }
         provenance.push(provenance_section(&run, &prefix));
         loaded.push(run);
     }

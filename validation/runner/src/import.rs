@@ -275,6 +275,7 @@ fn new_records(
             wall_s: 0.0,
         }),
         machine: Machine::this(),
+        md_start: None,
         merged_from: Vec::new(),
         program: "hardsoft".to_string(),
         references: vec![entry(code, provenance)],

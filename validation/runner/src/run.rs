@@ -19,7 +19,7 @@ use hardsoft_series::provenance::{
 use hardsoft_series::shard::{ShardRecord, SHARD_FILE};
 use hardsoft_series::summary::{CaseSummary, EngineSummary, SweepSummary, FORMAT_VERSION};
 use hardsoft_series::{bad_input, refuse, FolderLock, GuardStop};
-use hardsoft_series::{mean_table, sampling_grid, Grid, STATE_FILE};
+use hardsoft_series::{mean_table, sampling_grid, Grid, MD_START_STATE_FILE, STATE_FILE};
 use hardsoft_series::{write_atomic, write_record, Cell, Final, Status, Summary, Table};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -570,6 +570,15 @@ fn provenance<const D: usize>(
         git_commit: GIT_COMMIT.to_string(),
         initial_state,
         machine: Machine::this(),
+        md_start: (scene.md.start == MdStart::SoftThermalized).then(|| {
+            format!(
+                "soft-thermalized: MD, LAMMPS and LIGGGHTS start from {MD_START_STATE_FILE} in each case's and \
+                 replica's folder (the shared state run elastically as soft spheres, r = 1 and the same k, for \
+                 {} contacts per particle, rescaled to T = {}); ED starts from the shared initial state, so a \
+                 replica's ED and MD runs do not start from the same state",
+                scene.init.thermalize_collisions, scene.temperature
+            )
+        }),
         merged_from: Vec::new(),
         program: "hardsoft".to_string(),
         references,

@@ -23,6 +23,10 @@ pub struct Provenance {
     pub git_commit: String,
     pub initial_state: InitialStates,
     pub machine: Machine,
+    /// With `[md] start = "soft-thermalized"`: where MD, LAMMPS and
+    /// LIGGGHTS started, since ED and they no longer share their state.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub md_start: Option<String>,
     /// The shards a `hardsoft merge` put together, in task order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub merged_from: Vec<MergedShard>,
