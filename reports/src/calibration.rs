@@ -33,6 +33,8 @@ struct Point {
     md_excess: f64,
     ed_excess1: f64,
     window: (f64, f64),
+    start: String,
+    energy: String,
 }
 
 fn points(rec: &CalibrationRecord) -> anyhow::Result<Vec<Point>> {
@@ -55,6 +57,8 @@ fn points(rec: &CalibrationRecord) -> anyhow::Result<Vec<Point>> {
                 md_excess: p.md_max_excess,
                 ed_excess1: need(p.ed_max_excess_alpha1, "ed_max_excess_alpha1")?,
                 window: (p.tau_window[0], p.tau_window[1]),
+                start: p.start.clone(),
+                energy: p.energy.clone(),
             })
         })
         .collect()
@@ -78,14 +82,24 @@ fn energies(rec: &CalibrationRecord) -> String {
                 }
             })
             .collect();
-    e.dedup();
+    let mut seen = Vec::new();
+    e.retain(|x| {
+        let new = !seen.contains(x);
+        seen.push(*x);
+        new
+    });
     e.join("; ")
 }
 
 pub fn sections(dir: &Path, plots: &Path, findings: &mut Vec<String>) -> anyhow::Result<Vec<Section>> {
     let rec = CalibrationRecord::read(dir)?;
-    let pts = points(&rec)?;
-    anyhow::ensure!(!pts.is_empty(), "calibration.json holds no points");
+    let all = points(&rec)?;
+    anyhow::ensure!(!all.is_empty(), "calibration.json holds no points");
+    // The figures and verdicts are of the first MD start and energy; the
+    // others are in the table and compared below it.
+    let how = |p: &Point| (p.start.clone(), p.energy.clone());
+    let first = how(&all[0]);
+    let pts: Vec<Point> = all.iter().filter(|p| how(p) == first).cloned().collect();
     let mut s = Section::new("Calibration: the TC contact time against soft spheres");
     s.para(format!(
         "For each MD contact duration t_c (τ_c(0) = t_c/t_E(0)), the factor α for which ED with the TC contact \
@@ -104,8 +118,17 @@ pub fn sections(dir: &Path, plots: &Path, findings: &mut Vec<String>) -> anyhow:
         }
     }
     alpha_figure(&pts, &groups, plots, &mut s)?;
-    points_table(&pts, &mut s);
+    if all.len() > pts.len() {
+        s.para(format!(
+            "The figure and the verdicts below are of the {} start fitted on the {} energy; the table holds every \
+             start and energy fitted.",
+            first.0, first.1
+        ));
+    }
+    points_table(&all, &mut s);
     verdicts(&pts, &groups, &mut s, findings);
+    others(&all, &first, &mut s, findings);
+    skipped(&rec, &mut s, findings);
     why_alpha_is_below_one(&pts, &groups, &mut s);
     Ok(vec![s])
 }
@@ -200,6 +223,55 @@ fn alpha_figure(pts: &[Point], groups: &[(f64, f64)], plots: &Path, s: &mut Sect
     Ok(())
 }
 
+/// The other MD starts and energies against the first, point by point.
+fn others(all: &[Point], first: &(String, String), s: &mut Section, findings: &mut Vec<String>) {
+    let base = |p: &Point| {
+        all.iter()
+            .find(|q| (&q.start, &q.energy) == (&first.0, &first.1) && (q.tau_c0, q.nu, q.r) == (p.tau_c0, p.nu, p.r))
+    };
+    let mut lines = Vec::new();
+    for p in all.iter().filter(|p| (&p.start, &p.energy) != (&first.0, &first.1)) {
+        if let Some(b) = base(p) {
+            let apart = p.hi < b.lo || b.hi < p.lo;
+            lines.push(format!(
+                "τ_c(0) = {}, ν = {}, r = {}: {} start, {} energy {:.3} [{:.3}, {:.3}] against {:.3} [{:.3}, {:.3}] ({})",
+                p.tau_c0, p.nu, p.r, p.start, p.energy, p.alpha, p.lo, p.hi, b.alpha, b.lo, b.hi,
+                if apart { "intervals apart" } else { "intervals overlap" }
+            ));
+        }
+    }
+    if !lines.is_empty() {
+        let text = format!("Against the {} start and {} energy: {}.", first.0, first.1, lines.join("; "));
+        s.para(text.clone());
+        findings.push(format!("Calibration: {text}"));
+    }
+}
+
+/// The points a guard stopped, with the diagnosis.
+fn skipped(rec: &CalibrationRecord, s: &mut Section, findings: &mut Vec<String>) {
+    if rec.skipped.is_empty() {
+        return;
+    }
+    let rows = rec
+        .skipped
+        .iter()
+        .map(|k| {
+            let why: String = k.reason.chars().take(200).collect();
+            vec![
+                k.volume_fraction.to_string(),
+                k.restitution.to_string(),
+                format!("{:?}", k.tau_c0),
+                k.start.clone(),
+                k.engine.clone(),
+                why,
+            ]
+        })
+        .collect();
+    s.para("Not fitted: a run of these points was stopped by a guard (its rows are kept in its folder).");
+    s.table(&["ν", "r", "τ_c(0)", "start", "stopped", "diagnosis (start)"], rows);
+    findings.push(format!("Calibration: {} points not fitted (a run stopped by a guard).", rec.skipped.len()));
+}
+
 /// One row per calibration point.
 fn points_table(pts: &[Point], s: &mut Section) {
     s.table(
@@ -207,6 +279,8 @@ fn points_table(pts: &[Point], s: &mut Section) {
             "τ_c(0)",
             "ν",
             "r",
+            "start",
+            "energy",
             "α",
             "95 % interval",
             "replicas",
@@ -223,6 +297,8 @@ fn points_table(pts: &[Point], s: &mut Section) {
                     format!("{}", p.tau_c0),
                     format!("{}", p.nu),
                     format!("{}", p.r),
+                    p.start.clone(),
+                    p.energy.clone(),
                     format!("{:.3}{}", p.alpha, if p.edge { " (grid edge)" } else { "" }),
                     format!("[{:.3}, {:.3}]", p.lo, p.hi),
                     p.replicas.to_string(),
