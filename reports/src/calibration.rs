@@ -130,7 +130,11 @@ pub fn sections(dir: &Path, plots: &Path, findings: &mut Vec<String>) -> anyhow:
     others(&all, &first, &mut s, findings);
     skipped(&rec, &mut s, findings);
     why_alpha_is_below_one(&pts, &groups, &mut s);
-    Ok(vec![s])
+    let mut out = vec![s];
+    if let Some(c) = super::contacts::first_in_calibration(dir, dir, plots)? {
+        out.push(c);
+    }
+    Ok(out)
 }
 
 /// The figure of α against τ_c(0) per (ν, r) with the fractions that explain

@@ -427,23 +427,8 @@ fn points_table(data: &MapData, tests: &[(&str, &str, Option<LawTest>)], s: &mut
 /// them.
 fn contacts(dir: &Path, rec: &MapRecord, plots: &Path) -> anyhow::Result<Option<Section>> {
     for m in &rec.members {
-        let Ok(entries) = std::fs::read_dir(dir.join(&m.name)) else { continue };
-        let mut points: Vec<_> = entries.flatten().map(|e| e.path()).collect();
-        points.sort();
-        for p in points {
-            let Ok(inner) = std::fs::read_dir(&p) else { continue };
-            let mut cs: Vec<_> = inner
-                .flatten()
-                .map(|e| e.path())
-                .filter(|c| c.file_name().is_some_and(|n| n.to_string_lossy().starts_with("contacts-")))
-                .collect();
-            cs.sort();
-            for c in cs {
-                if let Some(mut s) = super::contacts::contacts_section(&c, plots)? {
-                    s.para(format!("(From {}.)", c.strip_prefix(dir).unwrap_or(&c).display()));
-                    return Ok(Some(s));
-                }
-            }
+        if let Some(s) = super::contacts::first_in_calibration(&dir.join(&m.name), dir, plots)? {
+            return Ok(Some(s));
         }
     }
     Ok(None)

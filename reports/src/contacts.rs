@@ -146,6 +146,27 @@ pub fn contacts_section(dir: &Path, plots: &Path) -> anyhow::Result<Option<Secti
     Ok(Some(s))
 }
 
+/// The contact statistics of the first point of the calibration in `cal`
+/// that has a `contacts-tau_c0-…` run (`[calibrate] contacts`), naming its
+/// folder relative to `root`.
+pub fn first_in_calibration(cal: &Path, root: &Path, plots: &Path) -> anyhow::Result<Option<Section>> {
+    let sorted = |d: &Path| -> Vec<std::path::PathBuf> {
+        let mut v: Vec<_> = std::fs::read_dir(d).into_iter().flatten().flatten().map(|e| e.path()).collect();
+        v.sort();
+        v
+    };
+    for point in sorted(cal).into_iter().filter(|p| p.is_dir()) {
+        let runs = sorted(&point);
+        for c in runs.iter().filter(|c| c.file_name().is_some_and(|n| n.to_string_lossy().starts_with("contacts-"))) {
+            if let Some(mut s) = contacts_section(c, plots)? {
+                s.para(format!("(From {}.)", c.strip_prefix(root).unwrap_or(c).display()));
+                return Ok(Some(s));
+            }
+        }
+    }
+    Ok(None)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
