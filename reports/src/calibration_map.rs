@@ -265,7 +265,11 @@ fn law_section(data: &MapData, tests: &[(&str, &str, Option<LawTest>)], s: &mut 
             })
             .collect::<Vec<_>>()
             .join("; ");
-        let formula = format!("a = {a:.4} ± {sa:.4}, b = {b:.5} ± {sb:.5}, c = {c:.4} ± {sc:.4}");
+        let formula = if t.law.tau_c0_fitted {
+            format!("a = {a:.4} ± {sa:.4}, b = {b:.5} ± {sb:.5}, c = {c:.4} ± {sc:.4}")
+        } else {
+            format!("a = {a:.4} ± {sa:.4}, b = {b:.5} ± {sb:.5}, c not fixed (one τ_c(0) in the training set; 0 taken)")
+        };
         rows.push(vec![
             label(st, en),
             formula.clone(),

@@ -209,6 +209,9 @@ pub struct Law {
     /// `χ²/(n − 3)` of the fit.
     pub chi2_red: f64,
     pub fitted_on: usize,
+    /// Whether `c` was fitted; with one `τ_c(0)` in the training set it
+    /// is 0 and its error NaN.
+    pub tau_c0_fitted: bool,
 }
 
 impl Law {
@@ -270,9 +273,9 @@ impl LawTest {
     }
 }
 
-/// Fits the law on the points `train` picks and predicts the rest.
-/// `None` with fewer than 4 training points, or when they do not fix the
-/// three coefficients (one X or one τ_c(0) only).
+/// Fits the law on the points `train` picks and predicts the rest
+/// (`c = 0` when they hold one τ_c(0) only). `None` with fewer than 4
+/// training points, or when they do not fix the coefficients (one X).
 pub fn fit_law(points: &[&MapPoint], train: impl Fn(&MapPoint) -> bool) -> Option<LawTest> {
     let usable = |p: &MapPoint| p.point.fit.se.is_finite() && p.point.fit.se > 0.0 && p.point.fit.alpha.is_finite();
     let fit_set: Vec<&MapPoint> = points.iter().copied().filter(|p| usable(p) && train(p)).collect();
@@ -291,19 +294,33 @@ pub fn fit_law(points: &[&MapPoint], train: impl Fn(&MapPoint) -> bool) -> Optio
             }
         }
     }
-    let inv = invert3(&a)?;
+    // One τ_c(0) in the training set cannot fix c: then c = 0 and the law
+    // holds at that contact time (a 2×2 system in a, b; c's row and
+    // column of the covariance stay 0).
+    let one_tau = fit_set.iter().all(|p| p.point.tau_c0 == fit_set[0].point.tau_c0);
+    let (inv, params) = if one_tau {
+        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+        if !(det.is_finite() && det.abs() > 1e-10 * (a[0][0] * a[1][1]).abs()) {
+            return None;
+        }
+        let mut inv = [[0.0; 3]; 3];
+        (inv[0][0], inv[0][1], inv[1][0], inv[1][1]) = (a[1][1] / det, -a[0][1] / det, -a[1][0] / det, a[0][0] / det);
+        (inv, 2)
+    } else {
+        (invert3(&a)?, 3)
+    };
     let coef: [f64; 3] = std::array::from_fn(|i| (0..3).map(|j| inv[i][j] * y[j]).sum());
     let resid =
         |p: &MapPoint| (p.point.fit.alpha - (coef[0] + coef[1] * p.x + coef[2] * p.point.tau_c0)) / p.point.fit.se;
     let chi2: f64 = fit_set.iter().map(|p| resid(p).powi(2)).sum();
-    let dof = fit_set.len() - 3;
+    let dof = fit_set.len() - params;
     let chi2_red = if dof > 0 { chi2 / dof as f64 } else { f64::NAN };
     // Birge: errors scaled up when the points scatter more than their
     // standard errors say (a law that is only approximate).
     let scale = if chi2_red.is_finite() { chi2_red.max(1.0) } else { 1.0 };
     let cov: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| inv[i][j] * scale));
-    let se = std::array::from_fn(|i| cov[i][i].sqrt());
-    let law = Law { coef, se, chi2_red, fitted_on: fit_set.len() };
+    let se = std::array::from_fn(|i| if i < params { cov[i][i].sqrt() } else { f64::NAN });
+    let law = Law { coef, se, chi2_red, fitted_on: fit_set.len(), tau_c0_fitted: !one_tau };
     let predictions = points
         .iter()
         .enumerate()

@@ -108,9 +108,16 @@ fn a_wrong_law_shows_in_the_held_out_points() {
 
 #[test]
 fn too_few_or_degenerate_training_points_give_no_law() {
-    let one_tc: Vec<MapPoint> = NUS.iter().map(|&nu| point(nu, 0.3, 0.3, 0.01)).collect();
+    // One τ_c(0): c cannot be fixed; the law is a + b X there.
+    let one_tc: Vec<MapPoint> =
+        NUS.iter().map(|&nu| point(nu, 0.3, 0.13 + 0.165 * law_variable(&gas(nu)), 0.01)).collect();
     let refs: Vec<&MapPoint> = one_tc.iter().collect();
-    assert!(fit_law(&refs, is_training).is_none(), "one τ_c(0) cannot fix c");
+    let t = fit_law(&refs, is_training).expect("a + b X from one contact time");
+    assert!(!t.law.tau_c0_fitted && t.law.coef[2] == 0.0 && t.law.se[2].is_nan());
+    assert!((t.law.coef[0] - 0.13).abs() < 1e-9 && (t.law.coef[1] - 0.165).abs() < 1e-9, "{:?}", t.law);
+    // One X (one volume fraction): nothing is fixed.
+    let one_nu: Vec<MapPoint> = [0.1, 0.3, 1.0, 0.1].iter().map(|&tc| point(0.2, tc, 0.3, 0.01)).collect();
+    assert!(fit_law(&one_nu.iter().collect::<Vec<_>>(), |_| true).is_none());
     let three: Vec<&MapPoint> = refs.iter().copied().take(3).collect();
     assert!(fit_law(&three, |_| true).is_none());
 }
