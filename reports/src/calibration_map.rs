@@ -66,6 +66,7 @@ pub fn sections(dir: &Path, plots: &Path, findings: &mut Vec<String>) -> anyhow:
          kinetic E and E_total = (K + U)/K(0), the springs' energy counted.",
     );
     cost_table(&data, &mut s);
+    precision_table(&data, &mut s);
     if data.points.is_empty() {
         s.para("No point is fitted yet: run `hardsoft calibrate calibrate-map` (or its shards) first.");
         return Ok(vec![s]);
@@ -107,6 +108,35 @@ fn cost_table(data: &MapData, s: &mut Section) {
             })
             .collect(),
     );
+}
+
+/// What the replicas reached: per member, the half-widths of the 95 %
+/// intervals against the target ±0.01 in α.
+fn precision_table(data: &MapData, s: &mut Section) {
+    let mut rows = Vec::new();
+    for (name, ..) in &data.core_s_by_member {
+        let mut half: Vec<f64> = data
+            .points
+            .iter()
+            .filter(|p| &p.member == name)
+            .map(|p| (p.point.fit.hi - p.point.fit.lo) / 2.0)
+            .filter(|h| h.is_finite())
+            .collect();
+        if half.is_empty() {
+            continue;
+        }
+        half.sort_by(f64::total_cmp);
+        let reps = data.points.iter().find(|p| &p.member == name).map_or(0, |p| p.replicas);
+        let within = half.iter().filter(|&&h| h <= 0.01).count();
+        rows.push(vec![
+            name.clone(),
+            reps.to_string(),
+            format!("{:.4}", half[half.len() / 2]),
+            format!("{:.4}", half[half.len() - 1]),
+            format!("{within} of {}", half.len()),
+        ]);
+    }
+    s.table(&["calibration", "replicas", "median half-width", "largest", "within ±0.01"], rows);
 }
 
 /// α against ν on the main grid: one panel per (start, energy), one
