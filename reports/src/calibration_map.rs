@@ -157,7 +157,8 @@ fn main_figure(
     let (nu_lo, nu_hi) = (nus[0] * 0.8, nus[nus.len() - 1] * 1.05);
     let mut panels = Vec::new();
     for (st, en, test) in tests {
-        let mut panel = Panel::new("volume fraction ν", &format!("α ({})", label(st, en)), false, false);
+        let short = format!("{}, {}", st.split('-').next().unwrap_or(st), if *en == "total" { "E_total" } else { "E" });
+        let mut panel = Panel::new("volume fraction ν", &format!("α ({short})"), false, false);
         for (k, &tc) in taus.iter().enumerate() {
             let c = PALETTE[k % PALETTE.len()];
             let mut g: Vec<&&MapPoint> =
@@ -191,7 +192,8 @@ fn main_figure(
     render(&Figure::new("α against the volume fraction (main grid)", panels), plots, stem)?;
     s.figure(
         stem,
-        "α with its 95 % interval against ν for each MD contact time, one panel per MD start and energy; dashed \
+        "α with its 95 % interval against ν for each MD contact time, one panel per MD start (shared, soft: \
+         soft-thermalized) and energy (E kinetic, E_total with the springs' energy); dashed \
          in the same colour, the law fitted on ν = 0.1, 0.2, 0.3, 0.4 (its other points are predictions); grey, \
          the paper's factor.",
     );
