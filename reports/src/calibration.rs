@@ -131,7 +131,8 @@ pub fn sections(dir: &Path, plots: &Path, findings: &mut Vec<String>) -> anyhow:
     skipped(&rec, &mut s, findings);
     why_alpha_is_below_one(&pts, &groups, &mut s);
     let mut out = vec![s];
-    if let Some(c) = super::contacts::first_in_calibration(dir, dir, plots)? {
+    let own = format!("nu{}-r{}", all[0].nu, all[0].r);
+    if let Some(c) = super::contacts::first_in_calibration(dir, dir, plots, Some(&own))? {
         out.push(c);
     }
     Ok(out)

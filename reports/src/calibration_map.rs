@@ -463,7 +463,8 @@ fn points_table(data: &MapData, tests: &[(&str, &str, Option<LawTest>)], s: &mut
 /// them.
 fn contacts(dir: &Path, rec: &MapRecord, plots: &Path) -> anyhow::Result<Option<Section>> {
     for m in &rec.members {
-        if let Some(s) = super::contacts::first_in_calibration(&dir.join(&m.name), dir, plots)? {
+        let own = Scene::from_toml(&m.scene_toml).ok().map(|s| format!("nu{}-r{}", s.volume_fraction, s.restitution));
+        if let Some(s) = super::contacts::first_in_calibration(&dir.join(&m.name), dir, plots, own.as_deref())? {
             return Ok(Some(s));
         }
     }

@@ -149,15 +149,28 @@ pub fn contacts_section(dir: &Path, plots: &Path) -> anyhow::Result<Option<Secti
 /// The contact statistics of the first point of the calibration in `cal`
 /// that has a `contacts-tau_c0-…` run (`[calibrate] contacts`), naming its
 /// folder relative to `root`.
-pub fn first_in_calibration(cal: &Path, root: &Path, plots: &Path) -> anyhow::Result<Option<Section>> {
+pub fn first_in_calibration(
+    cal: &Path,
+    root: &Path,
+    plots: &Path,
+    prefer: Option<&str>,
+) -> anyhow::Result<Option<Section>> {
     let sorted = |d: &Path| -> Vec<std::path::PathBuf> {
         let mut v: Vec<_> = std::fs::read_dir(d).into_iter().flatten().flatten().map(|e| e.path()).collect();
         v.sort();
         v
     };
-    for point in sorted(cal).into_iter().filter(|p| p.is_dir()) {
+    // The preferred point (the scene's own) first; a run a guard stopped
+    // has statistics of a few steps only and is passed over.
+    let mut points: Vec<_> = sorted(cal).into_iter().filter(|p| p.is_dir()).collect();
+    points.sort_by_key(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()).as_deref() != prefer);
+    let finished = |d: &Path| hardsoft_series::read_summary(d).is_ok_and(|s| s.status().is_ok());
+    for point in points {
         let runs = sorted(&point);
-        for c in runs.iter().filter(|c| c.file_name().is_some_and(|n| n.to_string_lossy().starts_with("contacts-"))) {
+        for c in runs
+            .iter()
+            .filter(|c| c.file_name().is_some_and(|n| n.to_string_lossy().starts_with("contacts-")) && finished(c))
+        {
             if let Some(mut s) = contacts_section(c, plots)? {
                 s.para(format!("(From {}.)", c.strip_prefix(root).unwrap_or(c).display()));
                 return Ok(Some(s));
