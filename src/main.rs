@@ -677,22 +677,7 @@ fn real_main() -> anyhow::Result<bool> {
         }
         Command::Bench(args) => bench_command(args),
         Command::Calibrate { scene, out, force, quiet, shard, strict, sets } => {
-            if let Some(shard) = shard {
-                println!("{}", calibrate::calibrate_share(&scene, &sets.set, out.as_deref(), shard, !quiet)?);
-                return Ok(true);
-            }
-            if calibrate::is_map(&scene) {
-                let out = out.unwrap_or_else(|| calibrate::default_out(&scene));
-                print!("{}", calibrate::calibrate_map(&sets.set, &out, !quiet)?);
-                return Ok(true);
-            }
-            let (name, scene) = scenes::load_with(&scene, &sets.set)?;
-            let out = out.unwrap_or_else(|| calibrate::default_out(&name));
-            let done = calibrate::calibrate(&name, &scene, &out, force, !quiet)?;
-            print!("{}", calibrate::describe(&done.points, &done.skipped));
-            println!("wrote {}", out.join("calibration.csv").display());
-            let fitted = done.points.iter().all(|p| !p.fit.at_grid_edge && p.fit.alpha.is_finite());
-            Ok(!strict || (fitted && done.skipped.is_empty()))
+            calibrate_command(&scene, out, force, !quiet, shard, strict, &sets.set)
         }
         Command::Report {
             scene,
@@ -870,6 +855,34 @@ fn slurm_command(args: SlurmArgs) -> anyhow::Result<bool> {
 }
 
 /// `hardsoft bench`: time one engine (and optionally a reference code).
+/// `hardsoft calibrate`: a shard, the map, or one calibration.
+fn calibrate_command(
+    spec: &str,
+    out: Option<PathBuf>,
+    force: bool,
+    progress: bool,
+    shard: Option<hardsoft_runner::shard::Shard>,
+    strict: bool,
+    sets: &[String],
+) -> anyhow::Result<bool> {
+    if let Some(shard) = shard {
+        println!("{}", calibrate::calibrate_share(spec, sets, out.as_deref(), shard, progress)?);
+        return Ok(true);
+    }
+    if calibrate::is_map(spec) {
+        let out = out.unwrap_or_else(|| calibrate::default_out(spec));
+        print!("{}", calibrate::calibrate_map(sets, &out, progress)?);
+        return Ok(true);
+    }
+    let (name, scene) = scenes::load_with(spec, sets)?;
+    let out = out.unwrap_or_else(|| calibrate::default_out(&name));
+    let done = calibrate::calibrate(&name, &scene, &out, force, progress)?;
+    print!("{}", calibrate::describe(&done.points, &done.skipped));
+    println!("wrote {}", out.join("calibration.csv").display());
+    let fitted = done.points.iter().all(|p| !p.fit.at_grid_edge && p.fit.alpha.is_finite());
+    Ok(!strict || (fitted && done.skipped.is_empty()))
+}
+
 fn bench_command(args: BenchArgs) -> anyhow::Result<bool> {
     let vs = args.vs.map(|c| match c {
         Code::Lammps => hardsoft_reference::ReferenceCode::Lammps,

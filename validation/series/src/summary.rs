@@ -252,6 +252,26 @@ pub fn read_provenance(dir: &Path) -> anyhow::Result<crate::provenance::Provenan
     read_record(&dir.join("provenance.json"), "run provenance")
 }
 
+/// Whether `dir` holds a finished run of exactly `scene` (same resolved TOML).
+pub fn finished_run_of(dir: &Path, scene: &Scene) -> bool {
+    let same = std::fs::read_to_string(dir.join("scene.toml")).is_ok_and(|t| t == scene.to_toml());
+    same && read_summary(dir).is_ok_and(|s| s.status().is_ok())
+}
+
+/// The first engine error of a run of exactly `scene` in `dir` that
+/// stopped (a guard's diagnosis kept in `summary.json`); `None` when there
+/// is no such run or it finished.
+pub fn failed_run_of(dir: &Path, scene: &Scene) -> Option<String> {
+    let same = std::fs::read_to_string(dir.join("scene.toml")).is_ok_and(|t| t == scene.to_toml());
+    let summary = read_summary(dir).ok().filter(|s| same && !s.status().is_ok())?;
+    let errors = summary
+        .cases()
+        .iter()
+        .flat_map(|c| c.engines.values())
+        .flat_map(|e| std::iter::once(e.error.clone()).chain(e.replicas.iter().map(|r| r.error.clone())).flatten());
+    Some(errors.into_iter().next().unwrap_or_else(|| "the run stopped".into()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -281,24 +301,4 @@ mod tests {
             assert_eq!(w.to_bits(), v.to_bits(), "{v:e} read back as {w:e}");
         }
     }
-}
-
-/// Whether `dir` holds a finished run of exactly `scene` (same resolved TOML).
-pub fn finished_run_of(dir: &Path, scene: &Scene) -> bool {
-    let same = std::fs::read_to_string(dir.join("scene.toml")).is_ok_and(|t| t == scene.to_toml());
-    same && read_summary(dir).is_ok_and(|s| s.status().is_ok())
-}
-
-/// The first engine error of a run of exactly `scene` in `dir` that
-/// stopped (a guard's diagnosis kept in `summary.json`); `None` when there
-/// is no such run or it finished.
-pub fn failed_run_of(dir: &Path, scene: &Scene) -> Option<String> {
-    let same = std::fs::read_to_string(dir.join("scene.toml")).is_ok_and(|t| t == scene.to_toml());
-    let summary = read_summary(dir).ok().filter(|s| same && !s.status().is_ok())?;
-    let errors = summary
-        .cases()
-        .iter()
-        .flat_map(|c| c.engines.values())
-        .flat_map(|e| std::iter::once(e.error.clone()).chain(e.replicas.iter().map(|r| r.error.clone())).flatten());
-    Some(errors.into_iter().next().unwrap_or_else(|| "the run stopped".into()))
 }
