@@ -232,7 +232,8 @@ impl PyEd {
     ) -> PyResult<Self> {
         let (_, scene) = load_scene(scene, &crate::convert::sets(set.as_ref())?)?;
         // As the runner configures it (hardsoft_runner::ed::run_ed).
-        let config = EdConfig { restitution: scene.restitution, contact_time: scene.ed_contact_time(), contact_stats: None };
+        let config =
+            EdConfig { restitution: scene.restitution, contact_time: scene.ed_contact_time(), contact_stats: None };
         let e = match scene.dim {
             2 => {
                 let s = initial::<2>(py, &scene, state, positions, velocities, r#box, diameter, mass, frame)?;
