@@ -77,7 +77,7 @@ fn a_two_rank_log_imports_as_the_in_process_run() {
     for c in ["t", "tau", "step", "contacts_per_particle", "multi_contact_fraction"] {
         assert_eq!(column(&imported, c), column(&one, c), "column {c}");
     }
-    for c in ["E", "kinetic_energy"] {
+    for c in ["E", "kinetic_energy", "E_total"] {
         let worst =
             column(&imported, c).iter().zip(column(&one, c)).map(|(a, b)| (a - b).abs() / b.abs()).fold(0.0, f64::max);
         assert!(worst <= 1e-12, "{c}: 2 ranks and 1 rank differ by {worst:e} relative");
@@ -95,6 +95,34 @@ fn a_two_rank_log_imports_as_the_in_process_run() {
     assert_eq!(p["source"], "imported", "{p}");
     assert_eq!(p["mpi_ranks"], 2, "{p}");
     assert!(p["version"].as_str().unwrap().starts_with("LAMMPS ("), "{p}");
+
+    // E_total from the overlaps the deck dumped beside the log, which the
+    // import keeps; without the dump (a deck from before it) the column
+    // stays empty and the rest is the same.
+    assert!(column(&imported, "E_total").iter().zip(column(&imported, "E")).any(|(t, e)| t > &e), "U > 0 in a row");
+    assert!(d.join("imported").join("overlaps.dump").exists());
+    std::fs::create_dir(d.join("bare")).unwrap();
+    std::fs::copy(d.join("deck/log.lammps"), d.join("bare/log.lammps")).unwrap();
+    run_ok(d, &["import", "lammps", "bare/log.lammps", "--out", "nodump"]);
+    let bare = std::fs::read_to_string(d.join("nodump/lammps.csv")).unwrap();
+    let strip = |csv: &str| csv.lines().map(|l| l.rsplit_once(',').unwrap().0.to_string()).collect::<Vec<_>>();
+    assert_eq!(strip(&bare), strip(&imported));
+    assert!(bare.lines().skip(1).all(|l| l.ends_with(',')), "E_total empty without the dump");
+    // A dump that lost two contacts (the last block two entries short) no
+    // longer matches contact/atom's count (one pair at contact to round-off
+    // may differ), and is refused.
+    let dump = std::fs::read_to_string(d.join("deck/overlaps.dump")).unwrap();
+    let last = dump.rfind("ITEM: NUMBER OF ENTRIES\n").unwrap() + "ITEM: NUMBER OF ENTRIES\n".len();
+    let n: usize = dump[last..].lines().next().unwrap().parse().unwrap();
+    assert!(n >= 2, "contacts open at the last sample");
+    let mut short = format!("{}{}{}", &dump[..last], n - 2, &dump[last + n.to_string().len()..]);
+    for _ in 0..2 {
+        short.truncate(short.trim_end().rfind('\n').unwrap() + 1);
+    }
+    std::fs::write(d.join("bare/overlaps.dump"), short).unwrap();
+    let o = hardsoft(d, &["import", "lammps", "bare/log.lammps", "--out", "short"]);
+    assert!(!o.status.success() && text(&o).contains("open contacts but contact/atom counts"), "{}", text(&o));
+    assert!(!d.join("short").exists(), "a refused import left a folder");
 
     run_ok(d, &["import", "lammps", "deck/log.lammps", "--into", "ed"]);
     assert_eq!(std::fs::read_to_string(d.join("ed/lammps.csv")).unwrap(), imported);

@@ -96,6 +96,13 @@ fn md_and_the_reference_codes_start_from_the_soft_start_and_ed_from_the_shared_o
         for (a, b) in md.iter().zip(&k).take(gated) {
             assert!((a / b - 1.0).abs() < 1e-9, "{c}: K {b} against our MD {a}");
         }
+        // And E_total, its U from the overlaps the code dumped: the same
+        // open contacts at t = 0, the same positions after.
+        let et = column(&soft.join(format!("{c}.csv")), "E_total");
+        assert!((et[0] / et_soft[0] - 1.0).abs() < 1e-14, "{c}: E_total(0) {} against {}", et[0], et_soft[0]);
+        for (a, b) in et_soft.iter().zip(&et).take(gated) {
+            assert!((a / b - 1.0).abs() < 1e-9, "{c}: E_total {b} against our MD {a}");
+        }
     }
 }
 
@@ -122,4 +129,40 @@ fn shards_of_a_soft_started_run_merge_to_the_single_run() {
             assert!(d.join(format!("merged/{case}/replicas/{k}/md_start_state.txt")).is_file());
         }
     }
+}
+
+/// `hardsoft export` of a soft-started scene writes the deck of the soft
+/// start, as an in-process run of the code starts: run by hand and
+/// imported `--into` a run of the scene, it is that run's `lammps.csv` to
+/// the byte, `E_total` included.
+#[test]
+fn an_exported_deck_starts_from_the_soft_start_and_imports_into_its_run() {
+    if !common::available("lmp") {
+        assert_ne!(std::env::var("HARDSOFT_REQUIRE_REFERENCES").as_deref(), Ok("1"), "lmp is missing");
+        eprintln!("SKIPPED: lmp not installed");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("with.toml"), gas("soft-thermalized", "engines = [\"md\", \"lammps\"]")).unwrap();
+    std::fs::write(d.join("without.toml"), gas("soft-thermalized", "engines = [\"md\"]")).unwrap();
+    ok(d, &["run", "with.toml", "--out", "with", "--quiet"]);
+    ok(d, &["run", "without.toml", "--out", "without", "--quiet"]);
+    let said = ok(d, &["export", "lammps", "without.toml", "--out", "deck", "--quiet"]);
+    assert!(said.contains("soft-thermalized start"), "{said}");
+    assert_eq!(
+        std::fs::read(d.join("deck/md_start_state.txt")).unwrap(),
+        std::fs::read(d.join("without/md_start_state.txt")).unwrap()
+    );
+    let o = std::process::Command::new("lmp")
+        .args(["-in", "in.hardsoft", "-log", "log.lammps", "-nocite"])
+        .current_dir(d.join("deck"))
+        .env("OMP_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    ok(d, &["import", "lammps", "deck/log.lammps", "--into", "without"]);
+    let imported = std::fs::read_to_string(d.join("without/lammps.csv")).unwrap();
+    assert_eq!(imported, std::fs::read_to_string(d.join("with/lammps.csv")).unwrap());
+    assert!(column(&d.join("without/lammps.csv"), "E_total")[0] > 1.0, "springs loaded at t = 0");
 }

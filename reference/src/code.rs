@@ -49,4 +49,31 @@ pub trait Code: Sync {
     fn pair_lines(&self, s: &mut String, style: PairStyle, p: &DeckParameters);
     /// The code's section of the scene (`[lammps]`, `[liggghts]`).
     fn options(&self, scene: &Scene) -> anyhow::Result<ReferenceOptions>;
+    /// How the deck dumps the open contacts at the output steps, for the
+    /// elastic energy the codes' `pe` leaves out.
+    fn overlap_dump(&self) -> &'static OverlapDump;
+}
+
+/// The local compute and dump of the open contacts: one number per
+/// contact, at the output steps (`[crate::OVERLAPS_FILE]`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OverlapDump {
+    /// The compute style and its keyword (`pair/local dist`).
+    pub compute: &'static str,
+    /// The dumped column of the compute `hsOv`.
+    pub column: &'static str,
+    /// The `dump_modify` words that print 17 significant digits.
+    pub format: &'static str,
+    /// What the number is.
+    pub value: OverlapValue,
+}
+
+/// What an overlap dump holds per contact.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OverlapValue {
+    /// The centre distance `|r_ij|` (LAMMPS `pair/local dist`); the overlap
+    /// is `σ − |r_ij|`.
+    Distance,
+    /// The overlap `δ = σ − |r_ij|` itself (LIGGGHTS `pair/gran/local delta`).
+    Overlap,
 }

@@ -2,7 +2,7 @@
 //! mass convention and the pair-style lines.
 
 use super::{Code, DeckParameters, PairStyle, ReferenceOptions};
-use crate::code::Names;
+use crate::code::{Names, OverlapDump, OverlapValue};
 use hardsoft_core::scene::EngineKind;
 use hardsoft_core::Scene;
 use hardsoft_series::num;
@@ -75,6 +75,16 @@ const NAMES: Names = Names {
     comm_line: "comm_modify     vel yes",
 };
 
+/// `pair/local` lists the pairs of the pair style's neighbour list closer
+/// than its cutoff, which for `gran/hooke` and `granular` is the contact
+/// distance σ: exactly the open contacts, each once across MPI ranks.
+const OVERLAPS: OverlapDump = OverlapDump {
+    compute: "pair/local dist",
+    column: "c_hsOv",
+    format: "format line \"%.17g\"",
+    value: OverlapValue::Distance,
+};
+
 impl Code for Lammps {
     fn names(&self) -> &'static Names {
         &NAMES
@@ -100,5 +110,8 @@ impl Code for Lammps {
             mpi_ranks: scene.lammps.mpi_ranks,
             pair_style: scene.lammps.pair_style.parse::<PairStyle>()?,
         })
+    }
+    fn overlap_dump(&self) -> &'static OverlapDump {
+        &OVERLAPS
     }
 }

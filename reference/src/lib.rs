@@ -27,6 +27,7 @@ pub mod data;
 pub mod lammps;
 pub mod liggghts;
 pub mod log;
+pub mod overlaps;
 pub mod recorded;
 pub mod scenes;
 pub mod stamp;
@@ -49,6 +50,9 @@ use std::time::Instant;
 pub const INPUT_FILE: &str = "in.hardsoft";
 /// Data file written by [`export`] and read by the deck.
 pub const DATA_FILE: &str = "data.hardsoft";
+/// The open contacts at the output steps, dumped by the deck
+/// ([`overlaps`]): what `E_total` is computed from.
+pub const OVERLAPS_FILE: &str = "overlaps.dump";
 /// The code's standard output and error during [`run`].
 pub const SCREEN_FILE: &str = "screen.txt";
 
@@ -68,12 +72,12 @@ pub const MAX_OUTPUT_STEPS: usize = 5000;
 pub const SKIN: f64 = 0.3;
 
 /// Columns of the reference time series: those of `md.csv` up to
-/// `max_overlap`, in its order, then the step. `fc`,
+/// `max_overlap`, in its order, then the step and `E_total`. `fc`,
 /// `collisions_per_particle`, `collisions` and `max_overlap` stay empty: the
-/// codes do not count contacts begun. `md.csv`'s `E_total` is not among
-/// them: the codes' `pe` is zero for granular pair styles, so the elastic
-/// energy would have to be computed from dumped positions.
-pub const COLUMNS: [&str; 12] = [
+/// codes do not count contacts begun. The codes' `pe` is zero for granular
+/// pair styles, so `E_total = (K + U)/K(0)` takes `U` from the overlaps the
+/// deck dumps ([`overlaps`]); recordings made before it have no `E_total`.
+pub const COLUMNS: [&str; 13] = [
     BASE_COLUMNS[0],
     BASE_COLUMNS[1],
     BASE_COLUMNS[2],
@@ -86,6 +90,7 @@ pub const COLUMNS: [&str; 12] = [
     "multi_contact_fraction",
     "max_overlap",
     "step",
+    "E_total",
 ];
 
 /// A reference code.
@@ -503,18 +508,20 @@ pub fn export_named<const D: usize>(
         dir: dir.to_path_buf(),
         input,
         data,
-        parameters: p,
-        grid,
-        schedule,
-        command: Vec::new(),
         stamp: stamp::Stamp {
             code: code.name().to_string(),
             scene_name: scene_name.map(str::to_string),
             initial_state_sha256: hardsoft_core::state::sha256_hex(state.to_text().as_bytes()),
             time0: state.time,
+            diameter: Some(p.diameter),
+            stiffness: Some(p.stiffness),
             hardsoft_version: env!("CARGO_PKG_VERSION").to_string(),
             hardsoft_commit: hardsoft_series::provenance::GIT_COMMIT.to_string(),
         },
+        parameters: p,
+        grid,
+        schedule,
+        command: Vec::new(),
     };
     deck.command = hand_command(code, options);
     write_atomic(&deck.input, input_deck(scene, &deck).as_bytes())?;
@@ -695,6 +702,24 @@ fn input_deck(scene: &Scene, deck: &ExportedDeck) -> String {
     let _ = writeln!(s, "thermo_style    custom step c_hsKE c_hsCont c_hsMulti{momentum}");
     let _ = writeln!(s, "thermo_modify   norm no format float %.17g flush yes");
     s.push('\n');
+    let ov = code.code().overlap_dump();
+    comment(
+        &mut s,
+        &format!(
+            "The open contacts at the same steps, one {} per contact, for the elastic energy U = k/2 sum delta^2\n\
+             (the codes' pe is zero for granular pair styles; hardsoft adds U to K for E_total).",
+            match ov.value {
+                code::OverlapValue::Distance => "centre distance |r_ij| (delta = sigma - |r_ij|)",
+                code::OverlapValue::Overlap => "overlap delta",
+            }
+        ),
+    );
+    let every = if outputs.is_empty() { format!("{}", p.steps.max(1)) } else { "1".into() };
+    let _ = writeln!(s, "compute         hsOv all {}", ov.compute);
+    let _ = writeln!(s, "dump            hsOv all local {every} {OVERLAPS_FILE} {}", ov.column);
+    let every_var = if outputs.is_empty() { "" } else { " every v_hsNext" };
+    let _ = writeln!(s, "dump_modify     hsOv{every_var} first yes {}", ov.format);
+    s.push('\n');
     let _ = writeln!(s, "run             {}", p.steps);
     s
 }
@@ -808,8 +833,10 @@ pub fn run<const D: usize>(
         return Err(failure(format!("failed ({status}): {why}")));
     }
     let parsed = parsed.map_err(|e| failure(format!("left a log {} that cannot be read: {e}", log.display())))?;
-    let table = table_from_log(scene, &deck, &parsed)
-        .map_err(|e| failure(format!("left a log {} without the expected output: {e}", log.display())))?;
+    let overlaps = overlaps::Overlaps::read(&dir.join(OVERLAPS_FILE))
+        .map_err(|e| failure(format!("left no readable {OVERLAPS_FILE}: {e:#}")))?;
+    let table = table_from_log(scene, &deck, &parsed, &overlaps)
+        .map_err(|e| failure(format!("left a log {} without the expected output: {e:#}", log.display())))?;
     Ok(ReferenceRun {
         version: parsed.version.clone().unwrap_or_else(|| "unknown".into()),
         deck,
@@ -829,10 +856,29 @@ fn tail(text: &str, n: usize) -> String {
     lines[lines.len().saturating_sub(n)..].join("\n")
 }
 
-/// One row per grid time from the thermo output of the deck's schedule.
-pub fn table_from_log(scene: &Scene, deck: &ExportedDeck, parsed: &log::ThermoLog) -> anyhow::Result<Table> {
+/// One row per grid time from the thermo output of the deck's schedule and
+/// the open contacts it dumped.
+pub fn table_from_log(
+    scene: &Scene,
+    deck: &ExportedDeck,
+    parsed: &log::ThermoLog,
+    overlaps: &overlaps::Overlaps,
+) -> anyhow::Result<Table> {
     let p = &deck.parameters;
-    let at = OutputSteps { particles: p.particles, dim: p.dim, time0: p.time0, dt: p.dt, schedule: &deck.schedule };
+    let elastic = overlaps::Elastic {
+        overlaps,
+        value: deck.code.code().overlap_dump().value,
+        diameter: p.diameter,
+        stiffness: p.stiffness,
+    };
+    let at = OutputSteps {
+        particles: p.particles,
+        dim: p.dim,
+        time0: p.time0,
+        dt: p.dt,
+        schedule: &deck.schedule,
+        elastic: Some(elastic),
+    };
     table_from_thermo(scene, &at, parsed)
 }
 
@@ -846,6 +892,9 @@ pub struct OutputSteps<'a> {
     pub dt: f64,
     /// Step of each grid time ([`output_schedule`]).
     pub schedule: &'a [u64],
+    /// The open contacts, for `E_total` (left empty without them: a log of
+    /// a deck from before the dump, imported alone).
+    pub elastic: Option<overlaps::Elastic<'a>>,
 }
 
 /// [`table_from_log`] from the output steps alone (no deck at hand: a log
@@ -881,6 +930,27 @@ pub fn table_from_thermo(scene: &Scene, p: &OutputSteps, parsed: &log::ThermoLog
         let t = p.time0 + step as f64 * p.dt;
         let ke = r[ke_col];
         let momentum = p_cols.iter().map(|&c| r[c] * r[c]).sum::<f64>().sqrt();
+        let e_total = match &p.elastic {
+            Some(elastic) => {
+                let (open, u) = elastic.at(step)?;
+                // contact/atom counts each contact at both ends. A pair at
+                // contact to round-off (|r − σ| ~ ε L: the shared start is
+                // taken at an ED collision, whose pair touches exactly) may
+                // be in one count and not the other, as the two computes
+                // take r from different periodic images; it holds no energy
+                // beyond round-off. A dump that misses or doubles contacts
+                // differs by more than that one pair.
+                if ((2 * open) as f64 - r[contacts_col]).abs() > 2.0 {
+                    bail!(
+                        "at step {step} the dump lists {open} open contacts but contact/atom counts {} contact ends \
+                         (twice the contacts)",
+                        r[contacts_col]
+                    );
+                }
+                Cell::from((ke + u) / k0)
+            }
+            None => Cell::Missing,
+        };
         table.push(vec![
             Cell::from(t),
             Cell::from(scene.scaled_time(t)),
@@ -894,6 +964,7 @@ pub fn table_from_thermo(scene: &Scene, p: &OutputSteps, parsed: &log::ThermoLog
             Cell::from(r[multi_col] / n),
             Cell::Missing,
             Cell::from(step),
+            e_total,
         ]);
     }
     Ok(table)

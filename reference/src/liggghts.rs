@@ -2,7 +2,7 @@
 //! convention and the contact model lines.
 
 use super::{Code, DeckParameters, PairStyle, ReferenceOptions};
-use crate::code::Names;
+use crate::code::{Names, OverlapDump, OverlapValue};
 use hardsoft_core::scene::EngineKind;
 use hardsoft_core::Scene;
 use hardsoft_series::num;
@@ -61,6 +61,16 @@ const NAMES: Names = Names {
     comm_line: "communicate     single vel yes",
 };
 
+/// LIGGGHTS has no `pair/local` and its `compute reduce` no `sumsq`; its
+/// `pair/gran/local delta` gives each open contact's overlap (an array of
+/// one column).
+const OVERLAPS: OverlapDump = OverlapDump {
+    compute: "pair/gran/local delta",
+    column: "c_hsOv[1]",
+    format: "format \"%.17g\"",
+    value: OverlapValue::Overlap,
+};
+
 impl Code for Liggghts {
     fn names(&self) -> &'static Names {
         &NAMES
@@ -91,5 +101,8 @@ impl Code for Liggghts {
             mpi_ranks: scene.liggghts.mpi_ranks,
             pair_style: PairStyle::default(),
         })
+    }
+    fn overlap_dump(&self) -> &'static OverlapDump {
+        &OVERLAPS
     }
 }

@@ -38,6 +38,12 @@ pub struct Stamp {
     pub initial_state_sha256: String,
     /// Simulated time of step 0 (the state's time).
     pub time0: f64,
+    /// σ and the spring's `k` of the deck, for the elastic energy of the
+    /// dumped contacts (absent in decks from before the dump).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diameter: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<f64>,
     /// The hardsoft that wrote the deck.
     pub hardsoft_version: String,
     pub hardsoft_commit: String,
@@ -162,6 +168,8 @@ mod tests {
             scene_name: Some("gas".into()),
             initial_state_sha256: "ab".repeat(32),
             time0: 0.1 + 0.2,
+            diameter: Some(1.0),
+            stiffness: Some(2.0f64.sqrt() * 1e7),
             hardsoft_version: "0.1.0".into(),
             hardsoft_commit: "abc".into(),
         }

@@ -12,6 +12,7 @@
 
 use anyhow::{bail, Context};
 use hardsoft_core::Scene;
+use hardsoft_reference::overlaps::{Elastic, Overlaps};
 use hardsoft_reference::stamp::{self, ReadStamp};
 use hardsoft_reference::{log, output_schedule, table_from_thermo, OutputSteps, ReferenceCode};
 use hardsoft_series::provenance::{
@@ -109,7 +110,11 @@ pub fn import(
             (dir.clone(), hardsoft_reference::recorded::reduced_scene(&s, code), name)
         }
     };
-    let table = series(code, &scene, &run)?;
+    // The open contacts the deck dumped, beside the log (a deck from before
+    // the dump has none: its `E_total` stays empty).
+    let dump = log_path.with_file_name(hardsoft_reference::OVERLAPS_FILE);
+    let overlaps = if dump.exists() { Some(Overlaps::read(&dump)?) } else { None };
+    let table = series(code, &scene, &run, overlaps.as_ref())?;
     let provenance = ImportedProvenance {
         code: code.name().to_string(),
         deck_written_by_hardsoft: stamped.stamp.hardsoft_commit.clone(),
@@ -136,6 +141,10 @@ pub fn import(
     let csv = dir.join(code.csv_file());
     table.write(&csv)?;
     write_atomic(&dir.join(code.log_file()), run.text.as_bytes())?;
+    if overlaps.is_some() {
+        let bytes = std::fs::read(&dump).with_context(|| format!("cannot read {}", dump.display()))?;
+        write_atomic(&dir.join(hardsoft_reference::OVERLAPS_FILE), &bytes)?;
+    }
     match target {
         Target::Into(_) => add_to_records(&dir, code, summary, provenance)?,
         Target::Out(_) => new_records(&dir, &name, &scene, code, summary, provenance)?,
@@ -195,13 +204,17 @@ fn check_into(code: ReferenceCode, dir: &Path, run: &LogRun, log_path: &Path) ->
     check_same(code, &run.stamp.scene, &scene, &format!("the run in {}", dir.display()), log_path)?;
     check_name(run.stamp.stamp.scene_name.as_deref(), &case.scene, log_path)?;
     let sha = &run.stamp.stamp.initial_state_sha256;
-    if case.initial_state_sha256.first() != Some(sha) {
+    // With `[md] start = "soft-thermalized"` the soft spheres and the codes
+    // start from the soft state, whose SHA-256 the MD's entry records.
+    let soft = case.engines.values().find_map(|e| e.extra.get("start")?.get("sha256")?.as_str());
+    let started = soft.or(case.initial_state_sha256.first().map(String::as_str));
+    if started != Some(sha.as_str()) {
         bail!(
             "the deck of {} was made from the initial state with SHA-256 {sha}, but the run in {} started from {}: \
              export the deck with --state {}/initial_state.txt",
             log_path.display(),
             dir.display(),
-            case.initial_state_sha256.first().map_or("none", String::as_str),
+            started.unwrap_or("none"),
             dir.display()
         );
     }
@@ -209,19 +222,32 @@ fn check_into(code: ReferenceCode, dir: &Path, run: &LogRun, log_path: &Path) ->
 }
 
 /// The series of the log on the scene's sampling grid.
-fn series(code: ReferenceCode, scene: &Scene, run: &LogRun) -> anyhow::Result<Table> {
+fn series(code: ReferenceCode, scene: &Scene, run: &LogRun, overlaps: Option<&Overlaps>) -> anyhow::Result<Table> {
     let dt = scene.md_config()?.dt;
     let grid = match sampling_grid(scene) {
         Grid::Times(ts) => ts,
         Grid::Collisions(_) => bail!("stop.collisions: {} does not count collisions", code.display_name()),
     };
     let schedule = output_schedule(&grid, run.stamp.stamp.time0, dt);
+    let stamp = &run.stamp.stamp;
+    let elastic = match (overlaps, stamp.diameter, stamp.stiffness) {
+        (Some(overlaps), Some(diameter), Some(stiffness)) => {
+            Some(Elastic { overlaps, value: code.code().overlap_dump().value, diameter, stiffness })
+        }
+        (Some(_), _, _) => bail!(
+            "the deck of the log has no `diameter` and `stiffness` in its `# hardsoft:` lines, so the {} beside \
+             it cannot be turned into an energy: export the deck again",
+            hardsoft_reference::OVERLAPS_FILE
+        ),
+        (None, _, _) => None,
+    };
     let steps = OutputSteps {
         particles: scene.particles,
         dim: scene.dim,
-        time0: run.stamp.stamp.time0,
+        time0: stamp.time0,
         dt,
         schedule: &schedule,
+        elastic,
     };
     table_from_thermo(scene, &steps, &run.thermo).context("the log does not hold the deck's output")
 }

@@ -36,25 +36,49 @@ pub fn export(
     }
     let options = reference_options(scene, code)?;
     // The state first: a refused file leaves no folder behind.
-    let deck = match scene.dim {
-        2 => {
-            let s = obtain_state::<2>(scene, state, progress)?.0;
-            create_dir(out)?;
-            reference::export_named::<2>(code, Some(name), scene, &s, out, &options)?
-        }
-        _ => {
-            let s = obtain_state::<3>(scene, state, progress)?.0;
-            create_dir(out)?;
-            reference::export_named::<3>(code, Some(name), scene, &s, out, &options)?
-        }
+    let (deck, soft) = match scene.dim {
+        2 => export_from::<2>(code, name, scene, obtain_state::<2>(scene, state, progress)?.0, out, &options)?,
+        _ => export_from::<3>(code, name, scene, obtain_state::<3>(scene, state, progress)?.0, out, &options)?,
+    };
+    let start = if soft {
+        format!(
+            " (from the soft-thermalized start of [md] start, also in {})",
+            out.join(hardsoft_series::MD_START_STATE_FILE).display()
+        )
+    } else {
+        String::new()
     };
     Ok(format!(
-        "wrote {} and {}; run it with: cd {} && {}",
+        "wrote {} and {}{start}; run it with: cd {} && {}",
         deck.input.display(),
         deck.data.display(),
         out.display(),
         reference::shell_line(&deck.command)
     ))
+}
+
+/// The deck of `state`, or with `[md] start = "soft-thermalized"` of the
+/// soft start made from it, as an in-process run of the code starts.
+fn export_from<const D: usize>(
+    code: ReferenceCode,
+    name: &str,
+    scene: &Scene,
+    state: State<D>,
+    out: &Path,
+    options: &ReferenceOptions,
+) -> anyhow::Result<(reference::ExportedDeck, bool)> {
+    let soft = scene.md.start == hardsoft_core::scene::MdStart::SoftThermalized;
+    let existed = out.exists();
+    create_dir(out)?;
+    let deck = (|| {
+        let state = if soft { crate::md::soft_start::<D>(scene, &state, out)?.state } else { state };
+        reference::export_named::<D>(code, Some(name), scene, &state, out, options)
+    })();
+    if deck.is_err() && !existed {
+        // An elastic run stopped on a guard: no folder left behind.
+        let _ = std::fs::remove_dir_all(out);
+    }
+    Ok((deck?, soft))
 }
 
 fn create_dir(out: &Path) -> anyhow::Result<()> {

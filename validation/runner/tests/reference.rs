@@ -365,16 +365,32 @@ fn available(code: ReferenceCode) -> bool {
     }
 }
 
-/// Our MD stepped to the deck's grid: (steps, kinetic energy, collisions
-/// per particle, contacts per particle) per sample.
-fn md_series<const D: usize>(scene: &Scene, s: &State<D>, deck: &ExportedDeck) -> Vec<(u64, f64, f64, f64)> {
+/// Our MD at one sample of the deck's grid.
+struct MdSample {
+    steps: u64,
+    kinetic: f64,
+    collisions_per_particle: f64,
+    contacts_per_particle: f64,
+    /// `(K + U)/K(0)`, as `md.csv`'s `E_total`.
+    e_total: f64,
+}
+
+/// Our MD stepped to the deck's grid.
+fn md_series<const D: usize>(scene: &Scene, s: &State<D>, deck: &ExportedDeck) -> Vec<MdSample> {
     let mut md = MdEngine::new(s, scene.md_config().unwrap()).unwrap();
     let n = s.len() as f64;
+    let k0 = md.kinetic_energy();
     deck.grid
         .iter()
         .map(|&t| {
             md.advance(Target::Time(t)).unwrap();
-            (md.steps(), md.kinetic_energy(), 2.0 * md.collisions() as f64 / n, md.contacts_per_particle())
+            MdSample {
+                steps: md.steps(),
+                kinetic: md.kinetic_energy(),
+                collisions_per_particle: 2.0 * md.collisions() as f64 / n,
+                contacts_per_particle: md.contacts_per_particle(),
+                e_total: md.total_energy() / k0,
+            }
         })
         .collect()
 }
@@ -411,10 +427,11 @@ fn compare<const D: usize>(scene: &Scene, tag: &str, upto: f64, tolerance: f64) 
     compare_from::<D>(scene, &state::<D>(scene), tag, upto, tolerance);
 }
 
-/// [`compare`] from the state `s`.
+/// [`compare`] from the state `s`: the kinetic energy and `E_total` (whose
+/// elastic part the codes' dumped overlaps give) against our MD's.
 fn compare_from<const D: usize>(scene: &Scene, s: &State<D>, tag: &str, upto: f64, tolerance: f64) {
     let s = s.clone();
-    let mut ours: Option<Vec<(u64, f64, f64, f64)>> = None;
+    let mut ours: Option<Vec<MdSample>> = None;
     let mut report = Vec::new();
     for case in cases() {
         if !available(case.code) {
@@ -427,11 +444,12 @@ fn compare_from<const D: usize>(scene: &Scene, s: &State<D>, tag: &str, upto: f6
         assert_eq!(r.table.header, COLUMNS);
         let md = ours.get_or_insert_with(|| md_series::<D>(scene, &s, &r.deck));
         // The deck samples at the steps our engine stops at.
-        let md_steps: Vec<u64> = md.iter().map(|m| m.0).collect();
+        let md_steps: Vec<u64> = md.iter().map(|m| m.steps).collect();
         assert_eq!(r.deck.schedule, md_steps, "{}: schedule", case.label);
         assert_eq!(column(&r, "step").iter().map(|&x| x as u64).collect::<Vec<_>>(), md_steps);
         let ke = column(&r, "kinetic_energy");
         let contacts = column(&r, "contacts_per_particle");
+        let e_total = column(&r, "E_total");
         let t = column(&r, "t");
         println!(
             "{tag} {}: {} ({} steps, {:.2} s wall, {:.2e} atom-steps/s incl. start-up)",
@@ -441,35 +459,53 @@ fn compare_from<const D: usize>(scene: &Scene, s: &State<D>, tag: &str, upto: f6
             wall,
             r.deck.parameters.steps as f64 * s.len() as f64 / r.wall_s
         );
-        println!("      t   coll/particle   |K_code/K_md - 1|   contacts/particle code md");
-        let mut worst: f64 = 0.0;
+        println!("      t   coll/particle   |K_code/K_md - 1|   |E_total code/md - 1|   contacts/particle code md");
+        let (mut worst, mut worst_total): (f64, f64) = (0.0, 0.0);
         for (k, m) in md.iter().enumerate() {
-            let rel = (ke[k] / m.1 - 1.0).abs();
-            println!("  {:6.3}  {:10.3}   {:16.3e}   {:.4} {:.4}", t[k], m.2, rel, contacts[k], m.3);
-            if m.2 <= upto {
+            let rel = (ke[k] / m.kinetic - 1.0).abs();
+            let rel_total = (e_total[k] / m.e_total - 1.0).abs();
+            println!(
+                "  {:6.3}  {:10.3}   {:16.3e}   {:18.3e}   {:.4} {:.4}",
+                t[k], m.collisions_per_particle, rel, rel_total, contacts[k], m.contacts_per_particle
+            );
+            if m.collisions_per_particle <= upto {
                 worst = worst.max(rel);
+                worst_total = worst_total.max(rel_total);
             }
         }
         // Open contacts are counted alike: positions agree to about 1e-12
         // here, so a pair would have to sit that close to touching to be
         // counted differently.
-        for (k, m) in md.iter().enumerate().filter(|(_, m)| m.2 <= upto) {
-            assert_eq!(contacts[k], m.3, "{}: contacts per particle at t = {}", case.label, t[k]);
+        for (k, m) in md.iter().enumerate().filter(|(_, m)| m.collisions_per_particle <= upto) {
+            assert_eq!(contacts[k], m.contacts_per_particle, "{}: contacts per particle at t = {}", case.label, t[k]);
         }
         // Step 0: the same numbers summed in another order (round-off).
-        assert!((ke[0] / md[0].1 - 1.0).abs() < 1e-14, "{}: K(0)", case.label);
-        report.push((case.label, worst, md.iter().rev().find(|m| m.2 <= upto).map(|m| m.2).unwrap_or(0.0)));
+        assert!((ke[0] / md[0].kinetic - 1.0).abs() < 1e-14, "{}: K(0)", case.label);
+        assert!((e_total[0] / md[0].e_total - 1.0).abs() < 1e-14, "{}: E_total(0)", case.label);
+        let last = md.iter().rev().find(|m| m.collisions_per_particle <= upto);
+        report.push((case.label, worst, worst_total, last.map_or(0.0, |m| m.collisions_per_particle)));
         assert!(
             worst <= tolerance,
             "{}: kinetic energy differs from our MD by {worst:e} relative up to {upto} collisions per particle \
              (tolerance {tolerance:e})",
             case.label
         );
+        // U is a function of the positions, which agree as closely as the
+        // velocities: the same tolerance.
+        assert!(
+            worst_total <= tolerance,
+            "{}: E_total differs from our MD by {worst_total:e} relative up to {upto} collisions per particle \
+             (tolerance {tolerance:e})",
+            case.label
+        );
         // Momentum stays at round-off (the initial state has zero momentum).
         assert!(column(&r, "momentum_per_particle").iter().all(|&p| p < 1e-12));
     }
-    for (label, worst, cpp) in report {
-        println!("{tag}: {label}: max |K/K_md - 1| = {worst:.2e} up to {cpp:.2} collisions per particle");
+    for (label, worst, worst_total, cpp) in report {
+        println!(
+            "{tag}: {label}: max |K/K_md - 1| = {worst:.2e}, max |E_total/E_total_md - 1| = {worst_total:.2e} up to \
+             {cpp:.2} collisions per particle"
+        );
     }
 }
 
@@ -532,7 +568,11 @@ fn divergence_growth_3d() {
     let md = md_series::<3>(&scene, &s, &r.deck);
     let ke = column(&r, "kinetic_energy");
     for (k, m) in md.iter().enumerate() {
-        println!("coll/particle {:7.3}  |K_lammps/K_md - 1| = {:.3e}", m.2, (ke[k] / m.1 - 1.0).abs());
+        println!(
+            "coll/particle {:7.3}  |K_lammps/K_md - 1| = {:.3e}",
+            m.collisions_per_particle,
+            (ke[k] / m.kinetic - 1.0).abs()
+        );
     }
 }
 
