@@ -5,9 +5,8 @@
 
 mod common;
 
-use common::{available, hardsoft, scene, text};
+use common::{hardsoft, scene, text};
 use std::path::Path;
-use std::process::Command;
 
 /// 2D, N = 400, r = 0.9, τ_c(0) = 0.1 (10^4 steps of 400 atoms, a second
 /// or two per run) with `engines`; `extra` appended.
@@ -25,20 +24,6 @@ fn run_ok(dir: &Path, args: &[&str]) -> String {
     text(&o)
 }
 
-/// The deck run by hand, as a user on a cluster would: `mpirun -np 2 lmp
-/// -in in.hardsoft -log log.lammps` in its folder.
-fn run_by_hand(deck: &Path) {
-    let o = Command::new("mpirun")
-        .args(["-np", "2", "lmp", "-in", "in.hardsoft", "-log", "log.lammps", "-nocite"])
-        .current_dir(deck)
-        .env("OMP_NUM_THREADS", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .output()
-        .expect("mpirun starts");
-    assert!(o.status.success(), "mpirun -np 2 lmp: {}", text(&o));
-}
-
 fn column(csv: &str, name: &str) -> Vec<f64> {
     let mut lines = csv.lines();
     let k = lines.next().unwrap().split(',').position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
@@ -54,9 +39,7 @@ fn column(csv: &str, name: &str) -> Vec<f64> {
 /// beside ED, and the report shows both in the Fig. 2 (right) section.
 #[test]
 fn a_two_rank_log_imports_as_the_in_process_run() {
-    if !(available("lmp") && available("mpirun")) {
-        assert_ne!(std::env::var("HARDSOFT_REQUIRE_REFERENCES").as_deref(), Ok("1"), "lmp or mpirun is missing");
-        eprintln!("SKIPPED import: lmp or mpirun not installed");
+    if !common::references(&["lmp", "mpirun"], "import") {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
@@ -68,7 +51,7 @@ fn a_two_rank_log_imports_as_the_in_process_run() {
     run_ok(d, &["run", "one.toml", "--out", "one", "--quiet"]);
     run_ok(d, &["run", "two.toml", "--out", "two", "--quiet"]);
     run_ok(d, &["export", "lammps", "gas.toml", "--out", "deck", "--quiet"]);
-    run_by_hand(&d.join("deck"));
+    common::lmp_by_hand(&d.join("deck"), 2);
     let said = run_ok(d, &["import", "lammps", "deck/log.lammps", "--out", "imported"]);
     assert!(said.contains("2 MPI ranks"), "{said}");
     let imported = std::fs::read_to_string(d.join("imported/lammps.csv")).unwrap();
@@ -138,9 +121,7 @@ fn a_two_rank_log_imports_as_the_in_process_run() {
 /// state, a second import into the same run.
 #[test]
 fn a_log_that_does_not_fit_is_refused() {
-    if !available("lmp") {
-        assert_ne!(std::env::var("HARDSOFT_REQUIRE_REFERENCES").as_deref(), Ok("1"), "lmp is missing");
-        eprintln!("SKIPPED import refusals: lmp not installed");
+    if !common::references(&["lmp"], "import refusals") {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
@@ -150,13 +131,7 @@ fn a_log_that_does_not_fit_is_refused() {
     std::fs::write(d.join("other-r.toml"), small("[\"ed\"]", "").replace("restitution = 0.9", "restitution = 0.8"))
         .unwrap();
     run_ok(d, &["export", "lammps", "gas.toml", "--out", "deck", "--quiet"]);
-    let o = Command::new("lmp")
-        .args(["-in", "in.hardsoft", "-log", "log.lammps", "-nocite"])
-        .current_dir(d.join("deck"))
-        .env("OMP_NUM_THREADS", "1")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
+    common::lmp_by_hand(&d.join("deck"), 1);
     run_ok(d, &["run", "other-seed.toml", "--out", "seed4", "--quiet"]);
     let before = common::files(&d.join("seed4"));
     let refused = |args: &[&str], why: &str| {

@@ -137,9 +137,7 @@ fn shards_of_a_soft_started_run_merge_to_the_single_run() {
 /// the byte, `E_total` included.
 #[test]
 fn an_exported_deck_starts_from_the_soft_start_and_imports_into_its_run() {
-    if !common::available("lmp") {
-        assert_ne!(std::env::var("HARDSOFT_REQUIRE_REFERENCES").as_deref(), Ok("1"), "lmp is missing");
-        eprintln!("SKIPPED: lmp not installed");
+    if !common::references(&["lmp"], "soft-start export") {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -154,13 +152,7 @@ fn an_exported_deck_starts_from_the_soft_start_and_imports_into_its_run() {
         std::fs::read(d.join("deck/md_start_state.txt")).unwrap(),
         std::fs::read(d.join("without/md_start_state.txt")).unwrap()
     );
-    let o = std::process::Command::new("lmp")
-        .args(["-in", "in.hardsoft", "-log", "log.lammps", "-nocite"])
-        .current_dir(d.join("deck"))
-        .env("OMP_NUM_THREADS", "1")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
+    common::lmp_by_hand(&d.join("deck"), 1);
     ok(d, &["import", "lammps", "deck/log.lammps", "--into", "without"]);
     let imported = std::fs::read_to_string(d.join("without/lammps.csv")).unwrap();
     assert_eq!(imported, std::fs::read_to_string(d.join("with/lammps.csv")).unwrap());

@@ -25,6 +25,37 @@ pub fn available(bin: &str) -> bool {
     Command::new("sh").args(["-c", &format!("command -v {bin}")]).output().is_ok_and(|o| o.status.success())
 }
 
+/// Whether every one of `bins` is on `PATH`; if not, the notice of a skip
+/// of `what`, or a failure under `HARDSOFT_REQUIRE_REFERENCES=1` (the test
+/// command sets it where it installs the reference codes).
+pub fn references(bins: &[&str], what: &str) -> bool {
+    let missing: Vec<&str> = bins.iter().copied().filter(|b| !available(b)).collect();
+    if missing.is_empty() {
+        return true;
+    }
+    assert_ne!(std::env::var("HARDSOFT_REQUIRE_REFERENCES").as_deref(), Ok("1"), "{missing:?} missing");
+    eprintln!("SKIPPED {what}: {missing:?} not installed");
+    false
+}
+
+/// The exported deck run by hand in its folder, as a user on a cluster
+/// would: `lmp -in in.hardsoft -log log.lammps`, through `mpirun -np
+/// ranks` when `ranks > 1`.
+pub fn lmp_by_hand(deck: &Path, ranks: usize) {
+    let lmp = ["lmp", "-in", "in.hardsoft", "-log", "log.lammps", "-nocite"];
+    let ranks = ranks.to_string();
+    let argv: Vec<&str> = if ranks == "1" { lmp.to_vec() } else { [&["mpirun", "-np", &ranks][..], &lmp].concat() };
+    let o = Command::new(argv[0])
+        .args(&argv[1..])
+        .current_dir(deck)
+        .env("OMP_NUM_THREADS", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .output()
+        .expect("the code starts");
+    assert!(o.status.success(), "{argv:?}: {}", text(&o));
+}
+
 /// What the program wrote to stdout and stderr.
 pub fn text(o: &Output) -> String {
     format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
