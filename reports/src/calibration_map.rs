@@ -260,7 +260,9 @@ fn law_section(data: &MapData, tests: &[(&str, &str, Option<LawTest>)], s: &mut 
          collisions elastic; matching the two gives α = a + b X, with a the part that does not depend on the \
          density (the time spent in contact) and c τ_c(0) the first correction in the contact time. Fitted by \
          weighted least squares (weights 1/se² of the jackknife errors; parameter errors scaled by √(χ²/dof) \
-         where that exceeds 1) on the main grid at ν = 0.1, 0.2, 0.3, 0.4; every other point is predicted.",
+         where that exceeds 1) on the main grid at ν = 0.1, 0.2, 0.3, 0.4; every other point is predicted. In the \
+         other dimension a is shifted by Δa, the weighted mean of α − law at its block's ν = 0.25, with b and c \
+         kept: its other densities test whether the density dependence b X carries over.",
     );
     let mut rows = Vec::new();
     for (st, en, test) in tests {
@@ -297,11 +299,16 @@ fn law_section(data: &MapData, tests: &[(&str, &str, Option<LawTest>)], s: &mut 
             })
             .collect::<Vec<_>>()
             .join("; ");
-        let formula = if t.law.tau_c0_fitted {
+        let mut formula = if t.law.tau_c0_fitted {
             format!("a = {a:.4} ± {sa:.4}, b = {b:.5} ± {sb:.5}, c = {c:.4} ± {sc:.4}")
         } else {
             format!("a = {a:.4} ± {sa:.4}, b = {b:.5} ± {sb:.5}, c not fixed (one τ_c(0) in the training set; 0 taken)")
         };
+        if let Some(o) = t.law.other_dim {
+            let dim = pts.iter().find(|p| p.role == Role::OtherDim).map_or(0, |p| p.dim);
+            let plural = if o.fitted_on == 1 { "" } else { "s" };
+            formula.push_str(&format!("; {dim}D: Δa = {:+.4} ± {:.4} ({} point{plural})", o.delta, o.se, o.fitted_on));
+        }
         rows.push(vec![
             label(st, en),
             formula.clone(),

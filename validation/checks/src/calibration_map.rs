@@ -212,6 +212,24 @@ pub struct Law {
     /// Whether `c` was fitted; with one `τ_c(0)` in the training set it
     /// is 0 and its error NaN.
     pub tau_c0_fitted: bool,
+    /// In the other dimension `a` is shifted by `Δa` ([`OtherDimOffset`]),
+    /// fitted on that dimension's training points with `b`, `c` kept.
+    pub other_dim: Option<OtherDimOffset>,
+}
+
+/// `Δa` of the other dimension: `α = a + Δa + b X + c τ_c(0)` there. The
+/// weighted mean of `α − law` over its training points; `se` from their
+/// jackknife errors alone (the law's own error enters each prediction).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OtherDimOffset {
+    pub delta: f64,
+    pub se: f64,
+    pub fitted_on: usize,
+    /// Weighted means of `X` and `τ_c(0)` over those points: a prediction
+    /// `law(X) + Δa` differs from them by `b (X − x̄) + c (τ − τ̄)`, so its
+    /// error from the law is that difference's, `a` cancelling.
+    x_mean: f64,
+    tau_mean: f64,
 }
 
 impl Law {
@@ -273,12 +291,15 @@ impl LawTest {
     }
 }
 
-/// Fits the law on the points `train` picks and predicts the rest
-/// (`c = 0` when they hold one τ_c(0) only). `None` with fewer than 4
-/// training points, or when they do not fix the coefficients (one X).
+/// Fits the law on the points `train` picks in the main dimension and
+/// predicts the rest (`c = 0` when they hold one τ_c(0) only); the points
+/// `train` picks in the other dimension fix its `Δa` ([`OtherDimOffset`]).
+/// `None` with fewer than 4 training points, or when they do not fix the
+/// coefficients (one X).
 pub fn fit_law(points: &[&MapPoint], train: impl Fn(&MapPoint) -> bool) -> Option<LawTest> {
     let usable = |p: &MapPoint| p.point.fit.se.is_finite() && p.point.fit.se > 0.0 && p.point.fit.alpha.is_finite();
-    let fit_set: Vec<&MapPoint> = points.iter().copied().filter(|p| usable(p) && train(p)).collect();
+    let other = |p: &MapPoint| p.role == Role::OtherDim;
+    let fit_set: Vec<&MapPoint> = points.iter().copied().filter(|p| usable(p) && train(p) && !other(p)).collect();
     if fit_set.len() < 4 {
         return None;
     }
@@ -320,14 +341,34 @@ pub fn fit_law(points: &[&MapPoint], train: impl Fn(&MapPoint) -> bool) -> Optio
     let scale = if chi2_red.is_finite() { chi2_red.max(1.0) } else { 1.0 };
     let cov: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| inv[i][j] * scale));
     let se = std::array::from_fn(|i| if i < params { cov[i][i].sqrt() } else { f64::NAN });
-    let law = Law { coef, se, chi2_red, fitted_on: fit_set.len(), tau_c0_fitted: !one_tau };
+    let mut law = Law { coef, se, chi2_red, fitted_on: fit_set.len(), tau_c0_fitted: !one_tau, other_dim: None };
+    let offset_set: Vec<&MapPoint> = points.iter().copied().filter(|p| usable(p) && train(p) && other(p)).collect();
+    if !offset_set.is_empty() {
+        let w = |p: &MapPoint| 1.0 / (p.point.fit.se * p.point.fit.se);
+        let sum_w: f64 = offset_set.iter().map(|p| w(p)).sum();
+        let mean = |f: &dyn Fn(&MapPoint) -> f64| offset_set.iter().map(|p| w(p) * f(p)).sum::<f64>() / sum_w;
+        law.other_dim = Some(OtherDimOffset {
+            delta: mean(&|p| p.point.fit.alpha - law.predict(p.x, p.point.tau_c0)),
+            se: sum_w.recip().sqrt(),
+            fitted_on: offset_set.len(),
+            x_mean: mean(&|p| p.x),
+            tau_mean: mean(&|p| p.point.tau_c0),
+        });
+    }
     let predictions = points
         .iter()
         .enumerate()
         .filter(|(_, p)| usable(p) && !train(p))
         .map(|(i, p)| {
-            let pred = law.predict(p.x, p.point.tau_c0);
-            let pse = law.predict_se(&cov, p.x, p.point.tau_c0);
+            let (pred, pse) = match law.other_dim.filter(|_| other(p)) {
+                Some(o) => {
+                    let d = [0.0, p.x - o.x_mean, p.point.tau_c0 - o.tau_mean];
+                    let var: f64 =
+                        (0..3).flat_map(|i| (0..3).map(move |j| (i, j))).map(|(i, j)| d[i] * cov[i][j] * d[j]).sum();
+                    (law.predict(p.x, p.point.tau_c0) + o.delta, (var.max(0.0) + o.se * o.se).sqrt())
+                }
+                None => (law.predict(p.x, p.point.tau_c0), law.predict_se(&cov, p.x, p.point.tau_c0)),
+            };
             let z = (pred - p.point.fit.alpha) / (pse * pse + p.point.fit.se * p.point.fit.se).sqrt();
             (i, pred, pse, z)
         })
@@ -336,7 +377,13 @@ pub fn fit_law(points: &[&MapPoint], train: impl Fn(&MapPoint) -> bool) -> Optio
 }
 
 /// The training set of the map's law: the main grid at every second
-/// volume fraction (0.1, 0.2, 0.3, 0.4); every other point is held out.
+/// volume fraction (0.1, 0.2, 0.3, 0.4), and for the other dimension's
+/// `Δa` its block's ν = 0.25; every other point is held out.
 pub fn is_training(p: &MapPoint) -> bool {
-    p.role == Role::Main && [0.1, 0.2, 0.3, 0.4].iter().any(|nu| (p.point.volume_fraction - nu).abs() < 1e-12)
+    let at = |nus: &[f64]| nus.iter().any(|nu| (p.point.volume_fraction - nu).abs() < 1e-12);
+    match p.role {
+        Role::Main => at(&[0.1, 0.2, 0.3, 0.4]),
+        Role::OtherDim => at(&[0.25]),
+        _ => false,
+    }
 }

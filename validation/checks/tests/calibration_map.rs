@@ -121,3 +121,50 @@ fn too_few_or_degenerate_training_points_give_no_law() {
     let three: Vec<&MapPoint> = refs.iter().copied().take(3).collect();
     assert!(fit_law(&three, |_| true).is_none());
 }
+
+/// A 2D point of `truth` at `nu`, `τ_c(0) = 0.3`, with Gaussian error `se`.
+fn point_2d(nu: f64, truth: impl Fn(f64, f64) -> f64, se: f64, z: f64) -> MapPoint {
+    let scene = Scene::from_toml(&format!(
+        "dim = 2\nparticles = 2500\nvolume_fraction = {nu}\nrestitution = 0.99\n[stop]\ntau = 10.0\n"
+    ))
+    .unwrap();
+    let x = law_variable(&scene);
+    let mut p = point(nu, 0.3, truth(x, 0.3) + se * z, se);
+    (p.dim, p.particles, p.role, p.x) = (2, 2500, Role::OtherDim, x);
+    p
+}
+
+#[test]
+fn the_other_dimension_shifts_a_and_its_other_densities_test_b() {
+    let law3 = |x: f64, tc: f64| 0.13 + 0.165 * x - 0.03 * tc;
+    let shifted = |x: f64, tc: f64| law3(x, tc) + 0.05;
+    let mut pts = synthetic(law3, 0.006, 3);
+    // The 2D block: ν = 0.25 fixes Δa, ν = 0.4 and 0.55 are predicted.
+    for (nu, z) in [(0.25, 0.3), (0.4, -0.8), (0.55, 0.5)] {
+        pts.push(point_2d(nu, shifted, 0.008, z));
+    }
+    let refs: Vec<&MapPoint> = pts.iter().collect();
+    let t = fit_law(&refs, is_training).unwrap();
+    assert_eq!(t.law.fitted_on, 12, "the 2D points do not enter a, b, c");
+    let o = t.law.other_dim.expect("Δa from the 2D block's ν = 0.25");
+    assert_eq!(o.fitted_on, 1);
+    // Δa's error: the point's own and the 3D law's at its X.
+    let x25 = refs.iter().find(|p| p.role == Role::OtherDim).unwrap().x;
+    let err = o.se.hypot(t.predict_se(x25, 0.3));
+    assert!((o.delta - 0.05).abs() < 4.0 * err, "Δa = {} ± {err}", o.delta);
+    let z2: Vec<f64> = t.predictions.iter().filter(|q| refs[q.0].role == Role::OtherDim).map(|q| q.3).collect();
+    assert_eq!(z2.len(), 2);
+    assert!(z2.iter().all(|z| z.abs() < 2.5), "{z2:?}");
+    // A 2D gas whose density dependence differs (b doubled) misses at the
+    // densities held out, although Δa absorbs the difference at ν = 0.25.
+    let steeper = |x: f64, tc: f64| 0.13 + 0.33 * x - 0.03 * tc;
+    let mut wrong = synthetic(law3, 0.006, 3);
+    for nu in [0.25, 0.4, 0.55] {
+        wrong.push(point_2d(nu, steeper, 0.008, 0.0));
+    }
+    let refs: Vec<&MapPoint> = wrong.iter().collect();
+    let t = fit_law(&refs, is_training).unwrap();
+    let worst =
+        t.predictions.iter().filter(|q| refs[q.0].role == Role::OtherDim).map(|q| q.3.abs()).fold(0.0, f64::max);
+    assert!(worst > 5.0, "worst 2D |z| = {worst}");
+}
