@@ -702,9 +702,19 @@ fn input_deck(scene: &Scene, deck: &ExportedDeck) -> String {
     let _ = writeln!(s, "thermo_style    custom step c_hsKE c_hsCont c_hsMulti{momentum}");
     let _ = writeln!(s, "thermo_modify   norm no format float %.17g flush yes");
     s.push('\n');
+    overlap_dump_lines(&mut s, code, p.steps, outputs.is_empty());
+
+    let _ = writeln!(s, "run             {}", p.steps);
+    s
+}
+
+/// The dump of the open contacts at the output steps ([`OVERLAPS_FILE`]):
+/// at the thermo steps of `v_hsNext`, or without a schedule (`thermo 0`) at
+/// the first and the last step.
+fn overlap_dump_lines(s: &mut String, code: ReferenceCode, steps: u64, no_schedule: bool) {
     let ov = code.code().overlap_dump();
     comment(
-        &mut s,
+        s,
         &format!(
             "The open contacts at the same steps, one {} per contact, for the elastic energy U = k/2 sum delta^2\n\
              (the codes' pe is zero for granular pair styles; hardsoft adds U to K for E_total).",
@@ -714,14 +724,12 @@ fn input_deck(scene: &Scene, deck: &ExportedDeck) -> String {
             }
         ),
     );
-    let every = if outputs.is_empty() { format!("{}", p.steps.max(1)) } else { "1".into() };
+    let every = if no_schedule { format!("{}", steps.max(1)) } else { "1".into() };
     let _ = writeln!(s, "compute         hsOv all {}", ov.compute);
     let _ = writeln!(s, "dump            hsOv all local {every} {OVERLAPS_FILE} {}", ov.column);
-    let every_var = if outputs.is_empty() { "" } else { " every v_hsNext" };
+    let every_var = if no_schedule { "" } else { " every v_hsNext" };
     let _ = writeln!(s, "dump_modify     hsOv{every_var} first yes {}", ov.format);
     s.push('\n');
-    let _ = writeln!(s, "run             {}", p.steps);
-    s
 }
 
 /// A command line as one shell-quoted string (for people, not for `sh`).
