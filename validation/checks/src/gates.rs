@@ -175,6 +175,8 @@ pub fn table() -> Vec<Gate> {
     v.push(md_binary_gate());
     v.extend(ed_md_gates());
     v.push(eos_gate());
+    v.push(eos_3d_gate());
+    v.push(haff_dense_gate());
     v
 }
 
@@ -584,6 +586,177 @@ fn eos_gate() -> Gate {
     )
 }
 
+/// Elastic 3D pressure: the fluid against Carnahan–Starling (`4 ν g_3`), the
+/// crystal against Speedy's fcc fit. N = 4000 is 10³ fcc cells, so above
+/// ν = π/6 (where no simple cubic lattice fits) the start is an unstrained
+/// fcc crystal in the cubic box. Fluid–solid coexistence lies at about
+/// ν = 0.494–0.545: ν = 0.5 is the metastable fluid (the simple cubic start
+/// melts), 0.55 and 0.6 the crystal. Measured (4 replicas, 400 collisions
+/// per particle): P/P_CS − 1 = +0.12 % (0.1), +0.28 % (0.2), +0.44 % (0.3),
+/// +0.21 % (0.4), +0.27 % (0.45), +0.17 % (0.5); P/P_fcc − 1 = +0.005 %
+/// (0.55), +0.002 % (0.6); against Carnahan–Starling the crystal is 40 % and
+/// 45 % lower.
+const EOS_3D_POINTS: [(f64, Phase); 8] = [
+    (0.1, Phase::Fluid),
+    (0.2, Phase::Fluid),
+    (0.3, Phase::Fluid),
+    (0.4, Phase::Fluid),
+    (0.45, Phase::Fluid),
+    (0.5, Phase::Fluid),
+    (0.55, Phase::Crystal),
+    (0.6, Phase::Crystal),
+];
+
+/// Carnahan–Starling's own error in this range is a few 0.1 % (it lies
+/// slightly below simulated pressures); 1 % leaves room for it and for the
+/// statistics of 2 replicas (0.1 %).
+const EOS_3D_FLUID_TOLERANCE: f64 = 0.01;
+/// Speedy's fit reproduces simulated crystal pressures to about 0.1 %;
+/// measured here within 0.01 %.
+const EOS_3D_CRYSTAL_TOLERANCE: f64 = 0.005;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    Fluid,
+    Crystal,
+}
+
+fn eos_3d_scene(nu: f64) -> String {
+    format!(
+        "dim = 3\nparticles = 4000\nvolume_fraction = {nu}\nrestitution = 1.0\nreplicas = 2\n\
+         [init]\nthermalize_collisions = 200\n[stop]\ncollisions = 200\n[observe]\npressure = true\n\
+         [output]\nsamples = 11\nspacing = \"linear\"\n"
+    )
+}
+
+/// The time-averaged pressure of a run, averaged over its replicas.
+fn mean_pressure(dir: &Path, replicas: usize) -> anyhow::Result<(f64, f64)> {
+    let per: Vec<f64> = replica_series(dir, "ed", replicas)?
+        .iter()
+        .map(|s| Ok(mean_se(&s.col("pressure")?.iter().copied().filter(|x| x.is_finite()).collect::<Vec<_>>()).0))
+        .collect::<anyhow::Result<_>>()?;
+    Ok(mean_se(&per))
+}
+
+fn eos_3d_gate() -> Gate {
+    gate(
+        "ed-eos-3d",
+        "|P/P_ref − 1|, elastic 3D: Carnahan–Starling for the fluid (ν = 0.1 … 0.5), Speedy's fcc crystal \
+         (ν = 0.55, 0.6)",
+        CI_FULL,
+        runs(EOS_3D_POINTS.iter().map(|(nu, _)| (format!("eos-3d-{nu}"), eos_3d_scene(*nu)))),
+        EOS_3D_FLUID_TOLERANCE,
+        "fluid 1 % (Carnahan–Starling lies a few 0.1 % below simulations here; measured +0.12 … +0.44 %), crystal \
+         0.5 % (Speedy's fit holds to about 0.1 %; measured within 0.01 %); the crystal lies 40–45 % below \
+         Carnahan–Starling, so a melted or strained start fails",
+        |g, input| {
+            let mut points = Vec::new();
+            let (mut worst, mut worst_tol, mut pass) = (0.0f64, 1.0f64, true);
+            for ((nu, phase), dir) in EOS_3D_POINTS.into_iter().zip(input.dirs) {
+                let (p, se) = mean_pressure(dir, 2)?;
+                let (reference, tol) = match phase {
+                    Phase::Fluid => (theory::pressure_elastic(3, nu), EOS_3D_FLUID_TOLERANCE),
+                    Phase::Crystal => (theory::pressure_fcc_3d(nu), EOS_3D_CRYSTAL_TOLERANCE),
+                };
+                let rel = p / reference - 1.0;
+                pass &= rel.abs() <= tol;
+                if rel.abs() / tol >= worst / worst_tol {
+                    (worst, worst_tol) = (rel.abs(), tol);
+                }
+                points.push(json!({
+                    "volume_fraction": nu, "phase": format!("{phase:?}").to_lowercase(), "pressure": p,
+                    "pressure_se": se, "reference": reference, "relative": rel, "tolerance": tol,
+                    "carnahan_starling": theory::pressure_elastic(3, nu),
+                }));
+            }
+            Ok(Measured {
+                value: worst,
+                tolerance: worst_tol,
+                passed: pass,
+                detail: json!(points),
+                reason: g.reason.clone(),
+            })
+        },
+    )
+}
+
+/// The dense 3D homogeneous cooling state against Haff's law, with `t_E`
+/// from the elastic pressure measured at the same ν (`g_eff = P/(4ν)`, Eq.
+/// (5) with the global correction) and, for comparison, from
+/// Carnahan–Starling's `g_3`. Measured (N = 4000, 4 replicas, r = 0.99,
+/// τ ≤ 10): `g_eff/g_3 = 1.0045` (ν = 0.35) and 1.0027 (0.45); largest
+/// deviations with g_eff +0.76 % (0.35, τ = 10) and +0.28 % (0.45, τ = 10),
+/// with g_3 −0.38 % (0.35, τ = 5) and −0.30 % (0.45, τ = 0.6). In 3D up to
+/// ν = 0.45 Carnahan–Starling is within 0.5 % of the measured contact value,
+/// so the uncorrected law does not fail there; the HCS cools a little
+/// slower than the pressure's collision rate says as τ grows.
+const HAFF_DENSE_NUS: [f64; 2] = [0.35, 0.45];
+
+fn haff_dense_scenes(nu: f64) -> [(String, String); 2] {
+    let gas = format!("dim = 3\nparticles = 4000\nvolume_fraction = {nu}\nreplicas = {REPLICAS}\n");
+    [
+        (
+            format!("haff-3d-dense-{nu}-pressure"),
+            format!(
+                "{gas}restitution = 1.0\n[init]\nthermalize_collisions = 200\n[stop]\ncollisions = 400\n\
+                 [observe]\npressure = true\n[output]\nsamples = 21\nspacing = \"linear\"\n"
+            ),
+        ),
+        (
+            format!("haff-3d-dense-{nu}"),
+            format!("{gas}restitution = 0.99\n[stop]\ntau = 10.0\n[output]\nsamples = 21\n"),
+        ),
+    ]
+}
+
+fn haff_dense_gate() -> Gate {
+    gate(
+        "ed-haff-3d-dense",
+        "max over τ ≤ 10 of |E/E_τ − 1|, Haff with the Sonine factor and t_E from the measured pressure, r = 0.99, \
+         ν = 0.35, 0.45",
+        FULL,
+        runs(HAFF_DENSE_NUS.iter().flat_map(|nu| haff_dense_scenes(*nu))),
+        enskog_rate_error(3),
+        format!(
+            "per τ: 3 standard errors of the replica mean + the measured error of the 3D Enskog rate ({}) times \
+             2τ/(1+τ), as ed-haff-3d; t_E from g_eff = P/(4ν) of the elastic run at the same ν; shown at the \
+             τ closest to its bound, {{worst}}",
+            enskog_rate_error(3)
+        ),
+        |g, input| {
+            let mut points = Vec::new();
+            let (mut worst, mut worst_tol, mut label) = (0.0f64, 1.0f64, String::new());
+            for (nu, dirs) in HAFF_DENSE_NUS.into_iter().zip(input.dirs.chunks(2)) {
+                let (p, p_se) = mean_pressure(&dirs[0], REPLICAS)?;
+                // τ of the run is from g_3; t_E ∝ 1/g, so τ_eff = τ g_eff/g_3.
+                let ratio = theory::effective_contact_probability(3, nu, p) / theory::contact_probability(3, nu);
+                let s = Series::read(&dirs[1].join("ed.csv"))?;
+                let (taus, e, se) = (s.col("tau")?, s.col("E")?, s.col("E_se")?);
+                let r = input.faults.theory_restitution(0.99);
+                let scale = theory::dissipation(r) / theory::dissipation(0.99);
+                let (mut dev_eff, mut dev_cs): (f64, f64) = (0.0, 0.0);
+                for k in 1..taus.len() {
+                    let haff = |tau: f64| theory::haff_energy_sonine(tau * scale, r, 3);
+                    let dev = e[k] / haff(taus[k] * ratio) - 1.0;
+                    let tol = 3.0 * se[k] / e[k] + g.tolerance * 2.0 * taus[k] / (1.0 + taus[k]);
+                    if dev.abs() / tol >= worst / worst_tol {
+                        (worst, worst_tol) = (dev.abs(), tol);
+                        label = format!("ν = {nu}, τ = {:.3}", taus[k]);
+                    }
+                    dev_eff = if dev.abs() > dev_eff.abs() { dev } else { dev_eff };
+                    let dev3 = e[k] / haff(taus[k]) - 1.0;
+                    dev_cs = if dev3.abs() > dev_cs.abs() { dev3 } else { dev_cs };
+                }
+                points.push(json!({
+                    "volume_fraction": nu, "pressure": p, "pressure_se": p_se, "g_eff_over_g3": ratio,
+                    "largest_deviation_g_eff": dev_eff, "largest_deviation_g3": dev_cs,
+                }));
+            }
+            Ok(Measured::within(worst, worst_tol, json!(points), g.reason.replace("{worst}", &label)))
+        },
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -592,13 +765,15 @@ mod tests {
     fn the_table_has_the_gates_of_each_suite_in_order() {
         let ids = |s| suite(s).into_iter().map(|g| g.id).collect::<Vec<_>>();
         // The ci ids and their order are the end-to-end test's (tests/validate.rs);
-        // here: full is ci plus the large Haff gate, stress has no gates.
+        // here: full is ci plus the large and the dense 3D Haff gates,
+        // stress has no gates.
         let ci = ids(Suite::Ci);
         assert_eq!(ci.first().map(String::as_str), Some("ed-enskog-2d"));
         let full = ids(Suite::Full);
-        assert_eq!(full.len(), ci.len() + 1);
+        assert_eq!(full.len(), ci.len() + 2);
         assert!(ci.iter().all(|id| full.contains(id)));
         assert!(full.contains(&"ed-haff-3d-large".to_string()));
+        assert!(full.contains(&"ed-haff-3d-dense".to_string()));
         assert!(ids(Suite::Stress).is_empty());
     }
 

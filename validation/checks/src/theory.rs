@@ -168,6 +168,26 @@ pub fn pressure_global_2d(nu: f64) -> f64 {
     fluid + merging_function_2d(nu) * (pressure_dense_2d(nu) - fluid)
 }
 
+/// Densest packing of spheres (fcc), `ν_max = π/(3√2)`.
+pub const NU_MAX_3D: f64 = 0.740_480_489_693_061_1;
+
+/// Constants `a, b, c` of Speedy's fcc hard-sphere crystal (R. J. Speedy,
+/// J. Phys.: Condens. Matter 10, 4387 (1998), Eq. 2 and Table 1).
+pub const SPEEDY_FCC: [f64; 3] = [0.5921, 0.7072, 0.601];
+
+/// Reduced pressure `P = pV/(NkT) − 1` of the hard-sphere fcc crystal,
+/// Speedy's fit `pV/(NkT) = 3/(1 − z) − a (z − b)/(z − c)`, `z = ν/ν_max`,
+/// to simulations of the stable and metastable crystal (`ν` from about
+/// 0.545, the melting point, to close packing). NaN at and above `ν_max`.
+pub fn pressure_fcc_3d(nu: f64) -> f64 {
+    let z = nu / NU_MAX_3D;
+    if z.is_nan() || z >= 1.0 {
+        return f64::NAN;
+    }
+    let [a, b, c] = SPEEDY_FCC;
+    3.0 / (1.0 - z) - a * (z - b) / (z - c) - 1.0
+}
+
 /// `g_eff` of [`effective_contact_probability`] from [`pressure_global_2d`]:
 /// the contact probability to use in Eq. (5) for dense 2D systems.
 pub fn global_contact_probability_2d(nu: f64) -> f64 {
@@ -739,6 +759,19 @@ fn gauss_kronrod<G: Fn(f64) -> f64>(g: G, a: f64, b: f64, rtol: f64) -> Result<f
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_fcc_crystal_melts_at_the_known_pressure_and_jams_at_close_packing() {
+        // Melting: ν_m ≈ 0.545 at p σ³/kT ≈ 11.5–11.7 (Hoover and Ree), i.e.
+        // pV/(NkT) = p σ³/(kT ρσ³) ≈ 11.1–11.3 with ρσ³ = 6ν/π.
+        let z_melt = pressure_fcc_3d(0.545) + 1.0;
+        assert!((11.0..11.4).contains(&z_melt), "{z_melt}");
+        // Free-volume divergence 3/(1 − z) at close packing, NaN beyond.
+        let near = pressure_fcc_3d(NU_MAX_3D * (1.0 - 1e-6));
+        assert!((near * 1e-6 / 3.0 - 1.0).abs() < 1e-3, "{near}");
+        assert!(pressure_fcc_3d(NU_MAX_3D).is_nan() && pressure_fcc_3d(0.8).is_nan());
+        assert!((NU_MAX_3D - std::f64::consts::PI / 18f64.sqrt()).abs() < 1e-15);
+    }
 
     #[test]
     fn kronrod_rule_is_exact_to_degree_22_and_gauss_to_13() {
