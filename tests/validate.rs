@@ -22,7 +22,7 @@ fn assert_valid_junit(junit: &Path) {
     assert!(o.status.success() && err.contains("validates"), "{}: {err}", junit.display());
 }
 
-const GATES: [&str; 12] = [
+const GATES: [&str; 13] = [
     "ed-enskog-2d",
     "ed-enskog-3d",
     "ed-haff-3d",
@@ -34,6 +34,7 @@ const GATES: [&str; 12] = [
     "md-haff",
     "ed-md",
     "ed-eos-2d",
+    "ed-eos-2d-dense",
     "ed-eos-3d",
 ];
 

@@ -23,6 +23,9 @@ pub struct InitConfig {
     pub volume_fraction: f64,
     /// Elastic binary collisions of the thermalization run, in total.
     pub thermalize_collisions: u64,
+    /// Whether the start is the close-packed lattice always (`[init]
+    /// lattice = "crystal"`).
+    pub crystal: bool,
 }
 
 /// What the soft-sphere engine needs beyond the particles. Build it from
@@ -85,6 +88,7 @@ impl Scene {
             seed: self.seed,
             volume_fraction: self.volume_fraction,
             thermalize_collisions: self.collisions_total(self.init.thermalize_collisions),
+            crystal: self.init.lattice == crate::scene::StartLattice::Crystal,
         }
     }
 }

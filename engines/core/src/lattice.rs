@@ -107,6 +107,12 @@ pub struct NoLattice {
 /// Picks the lattice for `n` particles of diameter `sigma` in `pbox` (see the
 /// module notes).
 pub fn choose(dim: usize, n: usize, sigma: f64, pbox: &PeriodicBox) -> Result<Lattice, NoLattice> {
+    choose_kind(dim, n, sigma, pbox, false)
+}
+
+/// [`choose`], or with `crystal` the close-packed lattice (hexagonal, fcc)
+/// even where the square or simple cubic one fits.
+pub fn choose_kind(dim: usize, n: usize, sigma: f64, pbox: &PeriodicBox, crystal: bool) -> Result<Lattice, NoLattice> {
     assert!(n >= 1);
     let l = pbox.length;
     let need = sigma * (1.0 + SITE_GAP);
@@ -118,7 +124,7 @@ pub fn choose(dim: usize, n: usize, sigma: f64, pbox: &PeriodicBox) -> Result<La
         sites: m.pow(dim as u32),
         nearest: l / m as f64,
     };
-    if simple.nearest >= need {
+    if simple.nearest >= need && !crystal {
         return Ok(simple);
     }
     let candidates = if dim == 2 { hexagonal_candidates(n, l) } else { fcc_candidates(n, l) };
@@ -131,7 +137,7 @@ pub fn choose(dim: usize, n: usize, sigma: f64, pbox: &PeriodicBox) -> Result<La
     }
     let best = candidates
         .into_iter()
-        .chain(std::iter::once(simple))
+        .chain((!crystal).then_some(simple))
         .max_by(|a, b| a.nearest.total_cmp(&b.nearest))
         .expect("at least one candidate");
     let nu = n as f64 * crate::geometry::particle_volume(dim, sigma) / pbox.volume(dim);
@@ -255,6 +261,20 @@ mod tests {
         // a large regular fcc start at ν = 0.6 fits without compression
         let pbox = PeriodicBox::for_volume_fraction(3, 4000, 1.0, 0.6);
         assert_eq!(choose(3, 4000, 1.0, &pbox).unwrap().kind, LatticeKind::FaceCentredCubic);
+    }
+
+    #[test]
+    fn the_crystal_start_is_close_packed_where_the_square_lattice_fits() {
+        // 2D, ν = 0.72: the square 105 × 105 lattice fits, the crystal start
+        // takes the 97 × 112 rows that match the box (ny/nx ≈ 2/√3).
+        let pbox = PeriodicBox::for_volume_fraction(2, 10864, 1.0, 0.72);
+        assert_eq!(choose(2, 10864, 1.0, &pbox).unwrap().kind, LatticeKind::Square);
+        let c = choose_kind(2, 10864, 1.0, &pbox, true).unwrap();
+        assert_eq!((c.kind, c.counts.clone(), c.sites), (LatticeKind::Hexagonal, vec![97, 112], 10864));
+        // 3D, ν = 0.45: simple cubic fits, the crystal is fcc 10³ cells.
+        let pbox = PeriodicBox::for_volume_fraction(3, 4000, 1.0, 0.45);
+        let c = choose_kind(3, 4000, 1.0, &pbox, true).unwrap();
+        assert_eq!((c.kind, c.counts.clone()), (LatticeKind::FaceCentredCubic, vec![10, 10, 10]));
     }
 
     #[test]

@@ -41,7 +41,7 @@ pub fn initial_state<const D: usize>(
     let n = scene.particles;
     let pbox = scene.pbox;
     let sigma = scene.diameter;
-    let (lat, fits) = match lattice::choose(D, n, sigma, &pbox) {
+    let (lat, fits) = match lattice::choose_kind(D, n, sigma, &pbox, scene.crystal) {
         Ok(l) => (l, true),
         Err(e) => (e.best, false),
     };

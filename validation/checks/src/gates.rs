@@ -175,6 +175,7 @@ pub fn table() -> Vec<Gate> {
     v.push(md_binary_gate());
     v.extend(ed_md_gates());
     v.push(eos_gate());
+    v.push(eos_2d_dense_gate());
     v.push(eos_3d_gate());
     v.push(haff_dense_gate());
     v
@@ -578,6 +579,68 @@ fn eos_gate() -> Gate {
             Ok(Measured {
                 value: worst,
                 tolerance: worst_tol,
+                passed: pass,
+                detail: json!(points),
+                reason: g.reason.clone(),
+            })
+        },
+    )
+}
+
+/// The 2D crystal: N = 10864 = 97 × 112 sites, rows that match the square
+/// box to 0.005 % (`ny/nx = 1.15464` against `2/√3 = 1.15470`), started as
+/// that hexagonal lattice (`[init] lattice = "crystal"`), against the
+/// Alder–Hoover–Young solid. Measured (2 replicas, 200 collisions per
+/// particle): P/P_AHY − 1 = +1.59 % (0.72), +0.41 % (0.75), +0.03 % (0.8),
+/// +0.007 % (0.85), against AHY's own uncertainty of 0.24 %, 0.17 %, 0.09 %
+/// and 0.04 %; P/P_global − 1 = −4.4 %, −0.41 %, −0.01 %, +0.002 %. AHY expand about close packing (`α = (ν_max − ν)/ν`); at
+/// α ≥ 0.2, near melting (ν ≈ 0.72), the crystal lies above them, so 0.72
+/// and 0.75 are reported, not gated. Started from the square lattice the
+/// auto start picks there, the same gas lies 17 % above (a defective
+/// solid).
+const EOS_2D_DENSE_POINTS: [(f64, bool); 4] = [(0.72, false), (0.75, false), (0.8, true), (0.85, true)];
+
+fn eos_2d_dense_scene(nu: f64) -> String {
+    format!(
+        "dim = 2\nparticles = 10864\nvolume_fraction = {nu}\nrestitution = 1.0\nreplicas = 2\n\
+         [init]\nthermalize_collisions = 200\nlattice = \"crystal\"\n[stop]\ncollisions = 200\n[observe]\n\
+         pressure = true\n[output]\nsamples = 11\nspacing = \"linear\"\n"
+    )
+}
+
+fn eos_2d_dense_gate() -> Gate {
+    gate(
+        "ed-eos-2d-dense",
+        "|P − P_AHY| / bound, elastic 2D crystal (N = 97 × 112), ν = 0.8, 0.85 (0.72, 0.75 reported)",
+        CI_FULL,
+        runs(EOS_2D_DENSE_POINTS.iter().map(|(nu, _)| (format!("eos-2d-dense-{nu}"), eos_2d_dense_scene(*nu)))),
+        1.0,
+        "bound: 2 × the uncertainty of Alder–Hoover–Young from C0 = 1.90 ± 0.01 and C1 = 0.67 ± 0.07 + 3 standard \
+         errors of the replica mean; measured +0.03 % (0.8) and +0.007 % (0.85); near melting (0.72, 0.75) the \
+         crystal lies +1.6 % and +0.4 % above the expansion about close packing, reported; the global equation \
+         of state is reported beside it",
+        |g, input| {
+            let mut points = Vec::new();
+            let (mut worst, mut pass) = (0.0f64, true);
+            for ((nu, gated), dir) in EOS_2D_DENSE_POINTS.into_iter().zip(input.dirs) {
+                let (p, se) = mean_pressure(dir, 2)?;
+                let (ahy, ahy_se) = theory::pressure_ahy_2d(nu);
+                let bound = 2.0 * ahy_se + 3.0 * se;
+                let ratio = (p - ahy).abs() / bound;
+                if gated {
+                    pass &= ratio <= g.tolerance;
+                    worst = worst.max(ratio);
+                }
+                points.push(json!({
+                    "volume_fraction": nu, "pressure": p, "pressure_se": se, "ahy": ahy, "ahy_se": ahy_se,
+                    "relative_to_ahy": p / ahy - 1.0, "bound": bound, "gated": gated,
+                    "global_eos": theory::pressure_global_2d(nu),
+                    "relative_to_global_eos": p / theory::pressure_global_2d(nu) - 1.0,
+                }));
+            }
+            Ok(Measured {
+                value: worst,
+                tolerance: g.tolerance,
                 passed: pass,
                 detail: json!(points),
                 reason: g.reason.clone(),

@@ -168,6 +168,23 @@ pub fn pressure_global_2d(nu: f64) -> f64 {
     fluid + merging_function_2d(nu) * (pressure_dense_2d(nu) - fluid)
 }
 
+/// `C0 ± δC0` and `C1 ± δC1` of the Alder–Hoover–Young hard-disc solid
+/// (J. Chem. Phys. 49, 3688 (1968)).
+pub const AHY_2D: [(f64, f64); 2] = [(1.90, 0.01), (0.67, 0.07)];
+
+/// Reduced pressure `P = pV/(NkT) − 1` of the hard-disc crystal after Alder,
+/// Hoover and Young, `pV/(NkT) = 2/α + C0 + C1 α`, `α = (ν_max − ν)/ν`, with
+/// its uncertainty from those of `C0` and `C1` (added in quadrature). An
+/// expansion about close packing: NaN at and above `ν_max`.
+pub fn pressure_ahy_2d(nu: f64) -> (f64, f64) {
+    let a = (NU_MAX_2D - nu) / nu;
+    if a.is_nan() || a <= 0.0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let [(c0, dc0), (c1, dc1)] = AHY_2D;
+    (2.0 / a + c0 + c1 * a - 1.0, dc0.hypot(dc1 * a))
+}
+
 /// Densest packing of spheres (fcc), `ν_max = π/(3√2)`.
 pub const NU_MAX_3D: f64 = 0.740_480_489_693_061_1;
 

@@ -10,7 +10,7 @@ mod validate;
 pub use model::Scene;
 pub use sections::{
     Calibrate, CalibrateEnergy, EdSection, EngineKind, Init, LammpsSection, LiggghtsSection, Limits, MdSection,
-    MdStart, Observe, OneOrList, Output, Param, Spacing, Stop, StopAt, Trajectory, TrajectoryFormat,
+    MdStart, Observe, OneOrList, Output, Param, Spacing, StartLattice, Stop, StopAt, Trajectory, TrajectoryFormat,
     DEFAULT_CLUSTER_GAP,
 };
 pub use sweep::Case;

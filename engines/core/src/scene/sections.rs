@@ -330,16 +330,42 @@ pub struct Init {
     /// σ) instead of being refused when an ED engine is to run.
     #[serde(default, skip_serializing_if = "is_false")]
     pub relax_overlaps: bool,
+    /// The lattice of the start: the sparsest that fits (`"auto"`), or the
+    /// close-packed one of the dimension (`"crystal"`: hexagonal in 2D,
+    /// fcc in 3D) even where a square or simple cubic lattice fits, for a
+    /// crystal at densities where that is the stable phase.
+    #[serde(default, skip_serializing_if = "StartLattice::is_auto")]
+    pub lattice: StartLattice,
 }
 fn default_thermalize() -> f64 {
     100.0
+}
+
+/// `[init] lattice`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StartLattice {
+    /// Square (2D) or simple cubic (3D) where it fits, else hexagonal or
+    /// fcc, else the best of those compressed (Lubachevsky–Stillinger).
+    #[default]
+    Auto,
+    /// Hexagonal (2D) or fcc (3D) always. With N = nx·ny sites in rows that
+    /// match the square box (`ny/nx ≈ 2/√3`, e.g. 97 × 112) or N = 4 m³ in
+    /// 3D the crystal is unstrained.
+    Crystal,
+}
+
+impl StartLattice {
+    pub fn is_auto(&self) -> bool {
+        *self == StartLattice::Auto
+    }
 }
 fn is_false(b: &bool) -> bool {
     !*b
 }
 impl Default for Init {
     fn default() -> Self {
-        Self { thermalize_collisions: default_thermalize(), relax_overlaps: false }
+        Self { thermalize_collisions: default_thermalize(), relax_overlaps: false, lattice: StartLattice::Auto }
     }
 }
 

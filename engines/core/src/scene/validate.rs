@@ -120,7 +120,8 @@ impl Scene {
             ));
         }
         let compression_cap = if self.dim == 2 { COMPRESSION_CAP_2D } else { COMPRESSION_CAP_3D };
-        match lattice::choose(self.dim, self.particles, self.diameter, &self.pbox()) {
+        let crystal = self.init.lattice == super::StartLattice::Crystal;
+        match lattice::choose_kind(self.dim, self.particles, self.diameter, &self.pbox(), crystal) {
             Err(e) if self.volume_fraction > compression_cap.max(e.densest_volume_fraction) => {
                 return Err(invalid(
                 "volume_fraction",
