@@ -26,6 +26,9 @@ pub struct InitConfig {
     /// Whether the start is the close-packed lattice always (`[init]
     /// lattice = "crystal"`).
     pub crystal: bool,
+    /// The volume fraction to compress from (`[init] lattice =
+    /// "compressed"`): the lattice's diameters start at the ones of this ν.
+    pub compress_from: Option<f64>,
 }
 
 /// What the soft-sphere engine needs beyond the particles. Build it from
@@ -89,6 +92,8 @@ impl Scene {
             volume_fraction: self.volume_fraction,
             thermalize_collisions: self.collisions_total(self.init.thermalize_collisions),
             crystal: self.init.lattice == crate::scene::StartLattice::Crystal,
+            compress_from: (self.init.lattice == crate::scene::StartLattice::Compressed)
+                .then(|| crate::scene::COMPRESSED_FROM.min(self.volume_fraction)),
         }
     }
 }

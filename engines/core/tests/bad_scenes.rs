@@ -41,6 +41,7 @@ fn table() -> Vec<(&'static str, String, Vec<&'static str>)> {
         ("calibrate with few replicas", format!("{BASE}replicas = 2\nengines = [\"ed\", \"md\"]\n{stop}[md]\ntau_c0 = 0.1\n[calibrate]\n"), vec!["`replicas = 2`", "at least 4 for calibrate"]),
         ("calibrate without md", format!("{BASE}replicas = 4\n{stop}[calibrate]\n"), vec!["`engines = [\"ed\"]`", "must include \"md\""]),
         ("soft start without an engine that uses it", format!("{BASE}{stop}[md]\ntau_c0 = 0.1\nstart = \"soft-thermalized\"\n"), vec!["`md.start = \"soft-thermalized\"`", "ED always starts"]),
+        ("compressed start too dense", format!("dim = 2\nparticles = 400\nvolume_fraction = 0.85\nrestitution = 0.9\n{stop}[init]\nlattice = \"compressed\"\n"), vec!["`volume_fraction = 0.85`", "compressed start reaches in 2D (0.82"]),
         ("unknown start lattice", format!("{BASE}{stop}[init]\nlattice = \"bcc\"\n"), vec!["unknown variant `bcc`", "auto", "crystal"]),
         ("unknown md start", format!("{BASE}engines = [\"md\"]\n{stop}[md]\ntau_c0 = 0.1\nstart = \"relaxed\"\n"), vec!["unknown variant `relaxed`", "shared", "soft-thermalized"]),
         ("calibrate energy twice", format!("{BASE}replicas = 4\nengines = [\"ed\", \"md\"]\n{stop}[md]\ntau_c0 = 0.1\n[calibrate]\nenergy = [\"total\", \"total\"]\n"), vec!["calibrate.energy", "each energy once"]),

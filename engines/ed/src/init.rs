@@ -60,8 +60,10 @@ pub fn initial_state<const D: usize>(
         thermalize_collisions: scene.thermalize_collisions,
     };
     let elastic = EdConfig { restitution: 1.0, contact_time: 0.0, contact_stats: None };
-    if !fits {
-        let sigma0 = lat.nearest * (1.0 - 1e-6);
+    // A compressed start grows from the diameters of a dilute fluid.
+    let from = scene.compress_from.map(|nu0| sigma * (nu0 / scene.volume_fraction).powf(1.0 / D as f64));
+    if !fits || from.is_some() {
+        let sigma0 = from.unwrap_or(f64::INFINITY).min(lat.nearest * (1.0 - 1e-6));
         prep.compressed_from = Some(scene.volume_fraction * (sigma0 / sigma).powi(D as i32));
         state = compress(state, sigma0, scene, elastic)?;
     }

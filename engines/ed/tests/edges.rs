@@ -28,6 +28,36 @@ fn dense_starts_for_awkward_counts() {
     }
 }
 
+/// `[init] lattice = "compressed"` grows a fluid from ν = 0.3 even where a
+/// lattice fits; `"crystal"` keeps the close-packed lattice where the square
+/// one fits; neither leaves an overlap.
+#[test]
+fn compressed_and_crystal_starts() {
+    for (dim, nu) in [(2usize, 0.6), (3, 0.45)] {
+        let mut scene = common::scene(dim, 500, nu, 1.0, 5, 20.0);
+        scene.init.lattice = hardsoft_core::scene::StartLattice::Compressed;
+        let cfg = scene.init_config();
+        assert_eq!(cfg.compress_from, Some(0.3));
+        let (overlap, how) = if dim == 2 {
+            let (s, p) = initial_state::<2>(&cfg, &mut |_, _| true).unwrap();
+            (s.max_overlap(), p)
+        } else {
+            let (s, p) = initial_state::<3>(&cfg, &mut |_, _| true).unwrap();
+            (s.max_overlap(), p)
+        };
+        assert!(overlap < 1e-9, "{dim}D: overlap {overlap}");
+        let from = how.compressed_from.expect("compressed");
+        assert!((from - 0.3).abs() < 1e-9, "{dim}D: from {from}");
+        scene.init.lattice = hardsoft_core::scene::StartLattice::Crystal;
+        let lattice = if dim == 2 {
+            initial_state::<2>(&scene.init_config(), &mut |_, _| true).unwrap().1.lattice
+        } else {
+            initial_state::<3>(&scene.init_config(), &mut |_, _| true).unwrap().1.lattice
+        };
+        assert!(lattice.starts_with(if dim == 2 { "hexagonal" } else { "fcc" }), "{dim}D: {lattice}");
+    }
+}
+
 #[test]
 fn impossible_tiny_dense_starts_are_refused_clearly() {
     // Three disks cannot fill 80 % of a periodic square: the compression

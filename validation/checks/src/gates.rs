@@ -598,20 +598,35 @@ fn eos_gate() -> Gate {
 /// and 0.75 are reported, not gated. Started from the square lattice the
 /// auto start picks there, the same gas lies 17 % above (a defective
 /// solid).
-const EOS_2D_DENSE_POINTS: [(f64, bool); 4] = [(0.72, false), (0.75, false), (0.8, true), (0.85, true)];
+///
+/// Below, the fluid: compressed from ν = 0.3 (`lattice = "compressed"`) and
+/// equilibrated. Measured over 5000 collisions per particle in blocks of
+/// 1000: at 0.65 no drift (7.412, 7.412, 7.409, 7.407, 7.396); at 0.70 (the
+/// fluid–hexatic coexistence) the pressure falls over the first block
+/// (9.445 → 9.38) and then scatters by ±0.3 % without a trend, so these
+/// points thermalize 1200 collisions per particle. Against the global
+/// equation of state: −2.3 % (0.65, its Henderson fluid branch −2.5 %) and
+/// +0.7 % (0.70); its accuracy there is not known, so they are reported.
+const EOS_2D_DENSE_POINTS: [(f64, bool); 6] =
+    [(0.65, false), (0.7, false), (0.72, false), (0.75, false), (0.8, true), (0.85, true)];
+
+/// Above this the start is the crystal, below the compressed fluid.
+const EOS_2D_CRYSTAL_FROM: f64 = 0.72;
 
 fn eos_2d_dense_scene(nu: f64) -> String {
+    let (lattice, thermalize) = if nu >= EOS_2D_CRYSTAL_FROM { ("crystal", 200) } else { ("compressed", 1200) };
     format!(
         "dim = 2\nparticles = 10864\nvolume_fraction = {nu}\nrestitution = 1.0\nreplicas = 2\n\
-         [init]\nthermalize_collisions = 200\nlattice = \"crystal\"\n[stop]\ncollisions = 200\n[observe]\n\
-         pressure = true\n[output]\nsamples = 11\nspacing = \"linear\"\n"
+         [init]\nthermalize_collisions = {thermalize}\nlattice = \"{lattice}\"\n[stop]\ncollisions = 200\n\
+         [observe]\npressure = true\n[output]\nsamples = 11\nspacing = \"linear\"\n"
     )
 }
 
 fn eos_2d_dense_gate() -> Gate {
     gate(
         "ed-eos-2d-dense",
-        "|P − P_AHY| / bound, elastic 2D crystal (N = 97 × 112), ν = 0.8, 0.85 (0.72, 0.75 reported)",
+        "|P − P_AHY| / bound, elastic 2D crystal (N = 97 × 112), ν = 0.8, 0.85 (0.72, 0.75 and the compressed \
+         fluid at 0.65, 0.7 reported)",
         CI_FULL,
         runs(EOS_2D_DENSE_POINTS.iter().map(|(nu, _)| (format!("eos-2d-dense-{nu}"), eos_2d_dense_scene(*nu)))),
         1.0,

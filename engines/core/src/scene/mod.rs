@@ -11,7 +11,7 @@ pub use model::Scene;
 pub use sections::{
     Calibrate, CalibrateEnergy, EdSection, EngineKind, Init, LammpsSection, LiggghtsSection, Limits, MdSection,
     MdStart, Observe, OneOrList, Output, Param, Spacing, StartLattice, Stop, StopAt, Trajectory, TrajectoryFormat,
-    DEFAULT_CLUSTER_GAP,
+    COMPRESSED_FROM, DEFAULT_CLUSTER_GAP,
 };
 pub use sweep::Case;
 pub use validate::{

@@ -353,7 +353,15 @@ pub enum StartLattice {
     /// match the square box (`ny/nx ≈ 2/√3`, e.g. 97 × 112) or N = 4 m³ in
     /// 3D the crystal is unstrained.
     Crystal,
+    /// A fluid at any density below jamming: the auto lattice with the
+    /// diameters shrunk to `ν = COMPRESSED_FROM` (or the target, when
+    /// lower), grown back to σ by Lubachevsky–Stillinger compression.
+    Compressed,
 }
+
+/// Volume fraction a `lattice = "compressed"` start grows from: a fluid
+/// well below freezing in 2D (ν ≈ 0.70) and 3D (0.494).
+pub const COMPRESSED_FROM: f64 = 0.3;
 
 impl StartLattice {
     pub fn is_auto(&self) -> bool {

@@ -120,6 +120,16 @@ impl Scene {
             ));
         }
         let compression_cap = if self.dim == 2 { COMPRESSION_CAP_2D } else { COMPRESSION_CAP_3D };
+        if self.init.lattice == super::StartLattice::Compressed && self.volume_fraction > compression_cap {
+            return Err(invalid(
+                "volume_fraction",
+                self.volume_fraction,
+                format!(
+                    "is above what a compressed start reaches in {}D ({compression_cap}; `[init] lattice = \"compressed\"`)",
+                    self.dim
+                ),
+            ));
+        }
         let crystal = self.init.lattice == super::StartLattice::Crystal;
         match lattice::choose_kind(self.dim, self.particles, self.diameter, &self.pbox(), crystal) {
             Err(e) if self.volume_fraction > compression_cap.max(e.densest_volume_fraction) => {
