@@ -102,7 +102,7 @@ fn ci_suite_passes_and_every_fault_fails_its_gate() {
     let suite = doc.descendants().find(|n| n.has_tag_name("testsuite")).unwrap();
     assert_eq!(
         (suite.attribute("tests"), suite.attribute("errors"), suite.attribute("failures")),
-        (Some("11"), Some("1"), Some("0"))
+        (Some(GATES.len().to_string().as_str()), Some("1"), Some("0"))
     );
     let error = doc.descendants().find(|n| n.has_tag_name("error")).unwrap();
     assert_eq!(error.parent().unwrap().attribute("name"), Some("ed-enskog-2d"));
