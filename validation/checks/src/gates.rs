@@ -93,6 +93,13 @@ impl Measured {
     fn within(value: f64, tolerance: f64, detail: Value, reason: String) -> Self {
         Self { value, tolerance, passed: value <= tolerance, detail, reason }
     }
+
+    /// A gate over several points, each against its own tolerance: the
+    /// worst point's value and tolerance, passed only when every gated
+    /// point is within its own.
+    fn points(g: &Gate, worst: (f64, f64), passed: bool, points: Vec<Value>) -> Self {
+        Self { value: worst.0, tolerance: worst.1, passed, detail: json!(points), reason: g.reason.clone() }
+    }
 }
 
 type Measure = Box<dyn Fn(&Gate, &Input) -> anyhow::Result<Measured> + Send + Sync>;
@@ -576,13 +583,7 @@ fn eos_gate() -> Gate {
                     .push(json!({ "volume_fraction": nu, "pressure": pm, "global_eos": theory::pressure_global_2d(nu),
                     "relative": rel, "gated": tol.is_some(), "tolerance": tol }));
             }
-            Ok(Measured {
-                value: worst,
-                tolerance: worst_tol,
-                passed: pass,
-                detail: json!(points),
-                reason: g.reason.clone(),
-            })
+            Ok(Measured::points(g, (worst, worst_tol), pass, points))
         },
     )
 }
@@ -653,13 +654,7 @@ fn eos_2d_dense_gate() -> Gate {
                     "relative_to_global_eos": p / theory::pressure_global_2d(nu) - 1.0,
                 }));
             }
-            Ok(Measured {
-                value: worst,
-                tolerance: g.tolerance,
-                passed: pass,
-                detail: json!(points),
-                reason: g.reason.clone(),
-            })
+            Ok(Measured::points(g, (worst, g.tolerance), pass, points))
         },
     )
 }
@@ -747,13 +742,7 @@ fn eos_3d_gate() -> Gate {
                     "carnahan_starling": theory::pressure_elastic(3, nu),
                 }));
             }
-            Ok(Measured {
-                value: worst,
-                tolerance: worst_tol,
-                passed: pass,
-                detail: json!(points),
-                reason: g.reason.clone(),
-            })
+            Ok(Measured::points(g, (worst, worst_tol), pass, points))
         },
     )
 }
