@@ -703,7 +703,6 @@ fn input_deck(scene: &Scene, deck: &ExportedDeck) -> String {
     let _ = writeln!(s, "thermo_modify   norm no format float %.17g flush yes");
     s.push('\n');
     overlap_dump_lines(&mut s, code, p.steps, outputs.is_empty());
-
     let _ = writeln!(s, "run             {}", p.steps);
     s
 }

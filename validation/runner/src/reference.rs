@@ -42,7 +42,7 @@ pub fn export(
     };
     let start = if soft {
         format!(
-            " (from the soft-thermalized start of [md] start, also in {})",
+            " from the soft-thermalized start ([md] start; its state also in {})",
             out.join(hardsoft_series::MD_START_STATE_FILE).display()
         )
     } else {
