@@ -354,3 +354,60 @@ fn quick_fig1_report_says_what_it_left_out() {
     }
     assert!(t.elapsed().as_secs() < 60, "report fig1 --quick took {:?}", t.elapsed());
 }
+
+/// A 3D snapshot: every snapshot time gets a PNG of the slab about the
+/// mid-plane, and with `snapshot_xyz = "last"` only the last gets its
+/// extended-XYZ frame (which holds the whole box).
+#[test]
+fn a_3d_snapshot_is_a_slab_png_and_its_frame_only_at_the_last() {
+    let dir = tempfile::tempdir().unwrap();
+    let rest = "engines = [\"ed\"]\n[init]\nthermalize_collisions = 20\n[stop]\ntau = 2.0\n[ed]\ntau_c0 = 0.01\n\
+                [output]\nsamples = 10\nsnapshots = [1.0, 2.0]\nsnapshot_xyz = \"last\"\nsnapshot_slab = 2.0\n";
+    std::fs::write(dir.path().join("s.toml"), common::scene(3, 1000, 0.25, 0.9, 4, rest)).unwrap();
+    let run = hardsoft(dir.path(), &["run", "s.toml", "--out", "run", "--quiet"]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let snaps = dir.path().join("run/snapshots");
+    assert!(!snaps.join("tau_1.xyz").exists(), "a frame before the last snapshot");
+    let xyz = std::fs::read_to_string(snaps.join("tau_2.xyz")).unwrap();
+    assert_eq!(xyz.lines().next(), Some("1000"), "the last frame holds every particle");
+    for tau in [1, 2] {
+        let (w, h, distinct) = decode_png(&snaps.join(format!("tau_{tau}.png")));
+        assert!(w >= 900 && h >= 900 && distinct >= 3, "tau_{tau}.png: {w}×{h}, {distinct} colours");
+    }
+    // The slab is 2 σ of a box 12.8 σ deep: about 2/12.8 of the 1000 spheres.
+    let summary = std::fs::read_to_string(dir.path().join("run/summary.json")).unwrap();
+    assert!(summary.contains("snapshots/tau_2.xyz") && !summary.contains("snapshots/tau_1.xyz"), "{summary}");
+}
+
+/// `report fig1-3d --quick`: the 3D runs are measured replica by replica
+/// (with replica 0's slab snapshots), and the 2D and 3D growth exponents
+/// are set side by side; a quick run (τ ≤ 10) has no growth window, and
+/// the table says so instead of leaving a row out.
+#[test]
+fn quick_fig1_3d_report_sets_2d_beside_3d() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = hardsoft(dir.path(), &["report", "fig1-3d", "--quick", "--out", "rep", "--quiet"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rep = dir.path().join("rep");
+    let md = page_with(
+        &rep,
+        "report.md",
+        &[
+            "Cluster growth over replicas (fig1-3d-r0.9)",
+            "Cluster growth over replicas (fig1-3d-r0.8)",
+            "Cluster growth: 2D beside 3D",
+            "independently of r and D",
+            "no growth window",
+            "one run each, 2D,",
+        ],
+    );
+    // One row per run in the comparison: 2D and 3D at r = 0.9 and 0.8.
+    for (r, d) in [("0.9", 2), ("0.9", 3), ("0.8", 2), ("0.8", 3)] {
+        assert_eq!(md.matches(&format!("\n| {r} | {d}D | ")).count(), 1, "rows of r = {r}, {d}D:\n{md}");
+    }
+    let slab = rep.join("plots/fig1-3d-r0.9-replica0-tau_10.png");
+    let (w, h, distinct) = decode_png(&slab);
+    assert!(w >= 900 && h >= 900 && distinct >= 3, "{}: {w}×{h}", slab.display());
+    // The 3D frame at the (quick) stop, in replica 0's folder.
+    assert!(rep.join("runs/fig1-3d-r0.9/replicas/0/snapshots/tau_10.xyz").is_file());
+}

@@ -21,6 +21,9 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("fig1-r0.8", include_str!("../scenes/fig1-r0.8.toml")),
     // The saturation regime over replicas, in a smaller box.
     ("fig1-saturation", include_str!("../scenes/fig1-saturation.toml")),
+    // Cluster growth in 3D (report `fig1-3d`, beside the 2D runs).
+    ("fig1-3d-r0.9", include_str!("../scenes/fig1-3d-r0.9.toml")),
+    ("fig1-3d-r0.8", include_str!("../scenes/fig1-3d-r0.8.toml")),
     ("fig2-left", include_str!("../scenes/fig2-left.toml")),
     ("fig2-right", include_str!("../scenes/fig2-right.toml")),
     // The map of alpha (`hardsoft calibrate calibrate-map`): one calibration

@@ -5,6 +5,7 @@
 //! largest cluster has reached system size).
 
 use super::data::RunData;
+use super::growth_replicas;
 use super::html::Section;
 use super::plot::{render, render_section, Figure, Panel, Series, Shape, GREY, PALETTE};
 use anyhow::Context;
@@ -22,7 +23,7 @@ const CROSSOVER: f64 = 3.1622776601683795;
 /// late plateau (the largest cluster has about reached its final size).
 const SATURATION_FRACTION: f64 = 0.8;
 /// The plateau of `m_x` is its mean over the last half decade of τ.
-const LATE_WINDOW: f64 = 3.1622776601683795;
+pub(crate) const LATE_WINDOW: f64 = 3.1622776601683795;
 /// The saturation regime over replicas is fitted over the last decade of τ.
 const SATURATION_WINDOW: f64 = 10.0;
 /// From this many replicas on, a run's saturation regime is measured
@@ -152,10 +153,12 @@ struct Run<'a> {
     e: Vec<f64>,
     fc: Vec<(f64, f64)>,
     clusters: Option<Csv>,
+    /// 2D and 3D runs in one report: labels name the dimension.
+    mixed: bool,
 }
 
 /// Three significant digits, without an exponent in the range shown here.
-fn g3(x: f64) -> String {
+pub(crate) fn g3(x: f64) -> String {
     if x == 0.0 || !x.is_finite() {
         return format!("{x}");
     }
@@ -163,7 +166,7 @@ fn g3(x: f64) -> String {
     format!("{x:.digits$}")
 }
 
-fn fmt_fit(f: &Option<PowerFit>) -> (String, String) {
+pub(crate) fn fmt_fit(f: &Option<PowerFit>) -> (String, String) {
     match f {
         Some(f) => (
             format!("{:.2} ± {:.2} (halves {:.2}, {:.2})", f.slope, f.uncertainty(), f.halves.0, f.halves.1),
@@ -173,10 +176,15 @@ fn fmt_fit(f: &Option<PowerFit>) -> (String, String) {
     }
 }
 
-/// The sections, when at least one of `runs` computed clusters (2D ED).
+/// The sections, when at least one of `runs` computed clusters (ED).
 pub fn sections(runs: &[&RunData], plots: &Path, findings: &mut Vec<String>) -> anyhow::Result<Vec<Section>> {
     let mut set: Vec<Run> = Vec::new();
     let mut ensembles = Vec::new();
+    let mixed = {
+        let mut dims: Vec<usize> = runs.iter().map(|d| d.scene.dim).collect();
+        dims.dedup();
+        dims.len() > 1
+    };
     for d in runs {
         let Some(case) = d.cases.first() else { continue };
         let Some(ed) = case.engine("ed") else { continue };
@@ -201,30 +209,51 @@ pub fn sections(runs: &[&RunData], plots: &Path, findings: &mut Vec<String>) -> 
             e: ks.iter().map(|&k| ed.e[k]).collect(),
             fc,
             clusters,
+            mixed,
         });
     }
     let mut tail = Vec::new();
+    let mut exponents = Vec::new();
     for d in ensembles {
-        tail.extend(ensemble_section(d, plots, findings)?);
+        if let Some(rep) = growth_replicas::measure(d)? {
+            exponents.push(rep.exponent().0);
+            tail.push(growth_replicas::section(&rep, plots, findings)?);
+        }
+        // The saturation regime over replicas: a 2D box small enough to reach it.
+        if d.scene.dim == 2 {
+            tail.extend(ensemble_section(d, plots, findings)?);
+        }
     }
-    if set.is_empty() {
-        return Ok(tail);
+    set.sort_by(|a, b| {
+        a.data.scene.dim.cmp(&b.data.scene.dim).then(b.data.scene.restitution.total_cmp(&a.data.scene.restitution))
+    });
+    let mut out = Vec::new();
+    if !set.is_empty() {
+        out.push(fig1_section(&set, plots)?);
+        out.push(fig4_section(&set, plots)?);
+        out.push(regimes_section(&set, findings, &mut exponents)?);
+        out.push(snapshots_section(&set, plots)?);
     }
-    set.sort_by(|a, b| b.data.scene.restitution.total_cmp(&a.data.scene.restitution));
-    Ok([
-        fig1_section(&set, plots)?,
-        fig4_section(&set, plots)?,
-        regimes_section(&set, findings)?,
-        snapshots_section(&set, plots)?,
-    ]
-    .into_iter()
-    .chain(tail)
-    .collect())
+    out.extend(tail);
+    out.extend(growth_replicas::dimensions_section(&exponents, findings));
+    Ok(out)
 }
 
-/// The legend label of a run.
+/// The legend label of a run (with its dimension when 2D and 3D share a plot).
 fn label(r: &Run) -> String {
-    format!("r = {}", r.data.scene.restitution)
+    if r.mixed {
+        format!("r = {}, {}D", r.data.scene.restitution, r.data.scene.dim)
+    } else {
+        format!("r = {}", r.data.scene.restitution)
+    }
+}
+
+/// "2D", "3D" or "2D and 3D": the dimensions of the runs.
+fn dims(set: &[Run]) -> String {
+    let mut d: Vec<usize> = set.iter().map(|r| r.data.scene.dim).collect();
+    d.sort_unstable();
+    d.dedup();
+    d.iter().map(|d| format!("{d}D")).collect::<Vec<_>>().join(" and ")
 }
 
 /// Fig. 1: E and f_c against τ with Eq. (4), Eq. (6) and the τ^−1 line.
@@ -255,14 +284,15 @@ fn fig1_section(set: &[Run], plots: &Path) -> anyhow::Result<Section> {
     ));
     e_panel.legend_upper_left = false;
     render_section(
-        &Figure::new("Fig. 1: energy and collision frequency, 2D", vec![e_panel, f_panel]),
+        &Figure::new(format!("Fig. 1: energy and collision frequency, {}", dims(set)), vec![e_panel, f_panel]),
         plots,
         "growth-fig1",
         "Cluster growth: energy and collision frequency (Fig. 1)",
         format!(
             "E(τ) (top) with Eq. (4) and a τ^−1 line, and the collision frequency per particle in units of 1/t_E(0) \
-         (bottom) with Eq. (6) in the homogeneous cooling state, for each restitution (one run each, 2D, \
+         (bottom) with Eq. (6) in the homogeneous cooling state, for each restitution (one run each, {}, \
          N = {}, ν = {}, TC model). Collision frequencies are per sampling interval, at its geometric mean τ.",
+            dims(set),
             distinct(set, |r| r.data.scene.particles as f64),
             distinct(set, |r| r.data.scene.volume_fraction),
         ),
@@ -293,7 +323,7 @@ fn fig4_section(set: &[Run], plots: &Path) -> anyhow::Result<Section> {
     m1.legend_upper_left = true;
     let gap = set[0].data.scene.observe.cluster_gap();
     render_section(
-        &Figure::new("Fig. 4: cluster growth, 2D", vec![m1, mx]),
+        &Figure::new(format!("Fig. 4: cluster growth, {}", dims(set)), vec![m1, mx]),
         plots,
         "growth-fig4",
         "Cluster growth: cluster moments (Fig. 4)",
@@ -306,7 +336,11 @@ fn fig4_section(set: &[Run], plots: &Path) -> anyhow::Result<Section> {
 }
 
 /// The three regimes measured per restitution, with the verdicts against the paper.
-fn regimes_section(set: &[Run], findings: &mut Vec<String>) -> anyhow::Result<Section> {
+fn regimes_section(
+    set: &[Run],
+    findings: &mut Vec<String>,
+    exponents: &mut Vec<growth_replicas::Exponent>,
+) -> anyhow::Result<Section> {
     let mut rows = Vec::new();
     let mut summary = Vec::new();
     for r in set {
@@ -321,8 +355,10 @@ fn regimes_section(set: &[Run], findings: &mut Vec<String>) -> anyhow::Result<Se
             ),
             None => "—".into(),
         };
+        exponents.push(growth_replicas::single(r.data, &g));
+        let name = label(r).trim_start_matches("r = ").to_string();
         rows.push(vec![
-            format!("{}", r.data.scene.restitution),
+            name.clone(),
             g.tau_leave.map(g3).unwrap_or_else(|| format!("stays within to τ = {}", g3(g.tau_stop))),
             gs.clone(),
             gw,
@@ -331,7 +367,7 @@ fn regimes_section(set: &[Run], findings: &mut Vec<String>) -> anyhow::Result<Se
             sw,
             plateau,
         ]);
-        summary.push((r.data.scene.restitution, g));
+        summary.push((name, r.data.scene.dim, g));
     }
     let mut s = Section::new("Cluster growth: the three regimes measured");
     s.para(format!(
@@ -362,7 +398,7 @@ fn regimes_section(set: &[Run], findings: &mut Vec<String>) -> anyhow::Result<Se
     // Against the paper: a ≈ −1 in cluster growth whatever r; −2 again in
     // saturation; earlier departure and larger m_x for smaller r.
     let mut verdicts = Vec::new();
-    for (r, g) in &summary {
+    for (r, _, g) in &summary {
         if let Some(f) = &g.growth {
             let z = (f.slope + 1.0) / f.uncertainty().max(1e-12);
             verdicts.push(format!(
@@ -392,22 +428,28 @@ fn regimes_section(set: &[Run], findings: &mut Vec<String>) -> anyhow::Result<Se
             ));
         }
     }
-    let leave: Vec<(f64, f64)> = summary.iter().filter_map(|(r, g)| g.tau_leave.map(|t| (*r, t))).collect();
-    let earlier = leave.windows(2).all(|w| w[1].1 <= w[0].1);
-    let plateaus: Vec<(f64, f64)> = summary.iter().filter_map(|(r, g)| g.m_x.map(|m| (*r, m.0))).collect();
-    let larger = plateaus.windows(2).all(|w| w[1].1 >= w[0].1);
-    verdicts.push(format!(
-        "The HCS is left {} as r decreases ({}), as the paper says; the m_x plateau {} as r decreases ({}){}.",
-        if earlier { "earlier" } else { "not monotonically earlier" },
-        leave.iter().map(|(r, t)| format!("r = {r}: τ = {}", g3(*t))).collect::<Vec<_>>().join(", "),
-        if larger { "grows" } else { "does not grow monotonically" },
-        plateaus.iter().map(|(r, m)| format!("r = {r}: {m:.2}")).collect::<Vec<_>>().join(", "),
-        if larger { ", as in the paper's Fig. 4 (high dissipation, a very large cluster at last)" } else { "" }
-    ));
+    // Per dimension: the runs are sorted by decreasing r within each.
+    let mut ds: Vec<usize> = summary.iter().map(|x| x.1).collect();
+    ds.dedup();
+    for dim in ds {
+        let of = || summary.iter().filter(move |x| x.1 == dim);
+        let leave: Vec<(&str, f64)> = of().filter_map(|(r, _, g)| g.tau_leave.map(|t| (r.as_str(), t))).collect();
+        let earlier = leave.windows(2).all(|w| w[1].1 <= w[0].1);
+        let plateaus: Vec<(&str, f64)> = of().filter_map(|(r, _, g)| g.m_x.map(|m| (r.as_str(), m.0))).collect();
+        let larger = plateaus.windows(2).all(|w| w[1].1 >= w[0].1);
+        verdicts.push(format!(
+            "The HCS is left {} as r decreases ({}), as the paper says; the m_x plateau {} as r decreases ({}){}.",
+            if earlier { "earlier" } else { "not monotonically earlier" },
+            leave.iter().map(|(r, t)| format!("r = {r}: τ = {}", g3(*t))).collect::<Vec<_>>().join(", "),
+            if larger { "grows" } else { "does not grow monotonically" },
+            plateaus.iter().map(|(r, m)| format!("r = {r}: {m:.2}")).collect::<Vec<_>>().join(", "),
+            if larger { ", as in the paper's Fig. 4 (high dissipation, a very large cluster at last)" } else { "" }
+        ));
+    }
     for v in &verdicts {
         s.para(v.clone());
     }
-    findings.push(format!("Cluster growth (2D): {}", verdicts.join("; ")));
+    findings.push(format!("Cluster growth ({}): {}", dims(set), verdicts.join("; ")));
     Ok(s)
 }
 
@@ -417,33 +459,42 @@ fn snapshots_section(set: &[Run], plots: &Path) -> anyhow::Result<Section> {
     s.para(
         "Particles coloured by their collision rate over the interval since the previous sample (colour bar in \
          each image), as in the paper's Fig. 3; the zooms show the lower-right part of the box (Fig. 5). The \
-         extended-XYZ files beside them (snapshots/tau_<τ>.xyz in each run folder) open in OVITO or ParaView.",
+         extended-XYZ files beside them (snapshots/tau_<τ>.xyz in each run folder) open in OVITO or ParaView. \
+         A 3D snapshot shows the spheres whose centres lie in a slab about the mid-plane z = L/2, seen along z \
+         (its thickness in each title), nearer ones drawn over farther ones.",
     );
     for r in set {
         let dir = r.data.cases[0].dir.join(hardsoft_series::folder::SNAPSHOT_DIR);
-        let mut pngs: Vec<(f64, String)> = match std::fs::read_dir(&dir) {
-            Ok(rd) => rd
-                .filter_map(|e| e.ok())
-                .filter_map(|e| e.file_name().into_string().ok())
-                .filter(|f| f.ends_with(".png"))
-                .filter_map(|f| {
-                    let tau: f64 =
-                        f.strip_prefix("tau_")?.trim_end_matches(".png").trim_end_matches("_zoom").parse().ok()?;
-                    Some((tau, f))
-                })
-                .collect(),
-            Err(_) => Vec::new(),
-        };
-        pngs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        for (tau, f) in pngs {
-            let target = format!("{}-{f}", r.data.name);
-            std::fs::copy(dir.join(&f), plots.join(&target))
-                .with_context(|| format!("cannot copy {} into {}", dir.join(&f).display(), plots.display()))?;
-            let zoom = if f.contains("_zoom") { "zoom, " } else { "" };
-            s.image(target, format!("{zoom}r = {}, τ = {tau}", r.data.scene.restitution));
-        }
+        add_snapshots(&mut s, &dir, &r.data.name, &label(r), plots)?;
     }
     Ok(s)
+}
+
+/// The PNGs of a snapshot folder, by τ (zooms after the whole box), copied
+/// into `plots` as `<prefix>-<file>` and added to `s` as images.
+pub(crate) fn add_snapshots(s: &mut Section, dir: &Path, prefix: &str, what: &str, plots: &Path) -> anyhow::Result<()> {
+    let mut pngs: Vec<(f64, String)> = match std::fs::read_dir(dir) {
+        Ok(rd) => rd
+            .filter_map(|e| e.ok())
+            .filter_map(|e| e.file_name().into_string().ok())
+            .filter(|f| f.ends_with(".png"))
+            .filter_map(|f| {
+                let tau: f64 =
+                    f.strip_prefix("tau_")?.trim_end_matches(".png").trim_end_matches("_zoom").parse().ok()?;
+                Some((tau, f))
+            })
+            .collect(),
+        Err(_) => Vec::new(),
+    };
+    pngs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    for (tau, f) in pngs {
+        let target = format!("{prefix}-{f}");
+        std::fs::copy(dir.join(&f), plots.join(&target))
+            .with_context(|| format!("cannot copy {} into {}", dir.join(&f).display(), plots.display()))?;
+        let zoom = if f.contains("_zoom") { "zoom, " } else { "" };
+        s.image(target, format!("{zoom}{what}, τ = {tau}"));
+    }
+    Ok(())
 }
 
 /// The distinct values of `f` over the runs, for a caption.

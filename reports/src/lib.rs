@@ -12,6 +12,7 @@ pub mod calibration_map;
 pub mod contacts;
 pub mod data;
 pub mod growth;
+pub mod growth_replicas;
 pub mod html;
 pub mod plot;
 pub mod snapshot;
@@ -768,13 +769,22 @@ fn fc_section(run: &RunData, at: &Where) -> anyhow::Result<Section> {
             engine_points((&mut main, &mut res), &e.engine, case_color(ci), label, pts, r);
         }
     }
+    let note = if run.scene.observe.clusters {
+        " This run observes clusters: it is made to leave the homogeneous state Eq. (6) describes, so the equation \
+         is shown but not checked on it (shear modes carry part of E as collective flow and lower f_c below \
+         √E/t_E(0) first, clusters raise it later)."
+    } else {
+        ""
+    };
     at.section(
         "fc",
         &Figure::new(format!("{}: collision frequency against τ", run.name), vec![main, res]),
         "collision frequency against Eq. (6)",
-        "Collision frequency per particle f_c (ED: collisions; MD: contacts begun), in units of 1/t_E(0), against τ. \
-         Grey: Haff's f_c = (1+τ)⁻¹/t_E(0); below: f_c against Eq. (6), f_c = √E/t_E(0), evaluated with the measured \
-         E (mean of √E over each interval).",
+        &format!(
+            "Collision frequency per particle f_c (ED: collisions; MD: contacts begun), in units of 1/t_E(0), \
+             against τ. Grey: Haff's f_c = (1+τ)⁻¹/t_E(0); below: f_c against Eq. (6), f_c = √E/t_E(0), evaluated \
+             with the measured E (mean of √E over each interval).{note}"
+        ),
     )
 }
 
@@ -937,7 +947,9 @@ pub fn scene_checks(run: &RunData) -> anyhow::Result<Vec<GateResult>> {
                     worst = (dev.abs(), tol, t);
                 }
             }
-            if run.scene.dim == 3 && !r.is_empty() {
+            // A clustering run is made to leave the homogeneous gas whose
+            // rate Eq. (6) is: shown there, not checked (fc_section says so).
+            if run.scene.dim == 3 && !r.is_empty() && !run.scene.observe.clusters {
                 out.push(GateResult {
                     error: None,
                     id: format!(

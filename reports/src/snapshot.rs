@@ -5,7 +5,9 @@
 //! zoomed sub-box. PNG through plotters' bitmap backend, text in DejaVu
 //! Sans registered from embedded bytes (no system fonts needed).
 //!
-//! 2D only: a 3D snapshot is written as extended XYZ for a 3D viewer.
+//! A 3D snapshot is drawn as a slab a few diameters thick about the box's
+//! mid-plane, seen along z: the spheres whose centres lie in the slab,
+//! nearer ones over farther ones (the extended XYZ holds the whole box).
 
 use anyhow::Context;
 use hardsoft_core::xyz::Snapshot;
@@ -25,6 +27,52 @@ pub struct View {
 
 impl View {
     pub const WHOLE: View = View { x0: 0.0, y0: 0.0, side: 1.0 };
+}
+
+/// The slab of a 3D snapshot that is drawn: centres with
+/// `|z − z0| ≤ half` (periodic in z).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Slab {
+    pub z0: f64,
+    pub half: f64,
+}
+
+impl Slab {
+    /// A slab `thickness` thick about the mid-plane `z = L/2`.
+    pub fn mid_plane(snap: &Snapshot, thickness: f64) -> Self {
+        Self { z0: 0.5 * snap.lattice[8], half: 0.5 * thickness }
+    }
+
+    /// The offset of `z` from the mid-plane, the nearest periodic image.
+    fn offset(&self, z: f64, l: f64) -> f64 {
+        let d = (z - self.z0).rem_euclid(l);
+        if d > 0.5 * l {
+            d - l
+        } else {
+            d
+        }
+    }
+}
+
+/// The particles drawn, in drawing order: in 2D by increasing rate, so
+/// fast (cluster-core) particles stay visible; in a 3D slab back to front.
+fn drawing_order(snap: &Snapshot, slab: Option<Slab>) -> Vec<usize> {
+    match slab {
+        None => {
+            let mut order: Vec<usize> = (0..snap.len()).collect();
+            order.sort_by(|&a, &b| snap.collision_rate[a].total_cmp(&snap.collision_rate[b]));
+            order
+        }
+        Some(s) => {
+            let l = snap.lattice[8];
+            let mut inside: Vec<(f64, usize)> = (0..snap.len())
+                .map(|i| (s.offset(snap.positions[i][2], l), i))
+                .filter(|(dz, _)| dz.abs() <= s.half)
+                .collect();
+            inside.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            inside.into_iter().map(|(_, i)| i).collect()
+        }
+    }
 }
 
 /// The colour scale: logarithmic between two positive rates.
@@ -90,20 +138,22 @@ const BAR_W: u32 = 28;
 const WIDTH: u32 = MARGIN + AREA + 40 + BAR_W + 120;
 const HEIGHT: u32 = MARGIN + AREA + 50;
 
-/// Draws `snap` (a 2D snapshot: `z` ignored) into a PNG at `path`.
-pub fn render_png(path: &Path, snap: &Snapshot, title: &str, view: View) -> anyhow::Result<()> {
+/// Draws `snap` into a PNG at `path`: a 2D snapshot whole (`slab` is
+/// `None`), a 3D one as the spheres of `slab` seen along z. The colour
+/// scale is that of the particles drawn.
+pub fn render_png(path: &Path, snap: &Snapshot, title: &str, view: View, slab: Option<Slab>) -> anyhow::Result<()> {
     register_fonts()?;
     let l = snap.lattice[0];
-    let scale = RateScale::from_rates(&snap.collision_rate);
+    let order = drawing_order(snap, slab);
+    let drawn: Vec<f64> = order.iter().map(|&i| snap.collision_rate[i]).collect();
+    let scale = RateScale::from_rates(&drawn);
     let (vx0, vy0, vside) = (view.x0 * l, view.y0 * l, view.side * l);
     let px_per_unit = AREA as f64 / vside;
     let radius = (0.5 * snap.diameter * px_per_unit).max(0.6);
-    let outline = radius >= 4.0;
-    // Pixels of the picture area, drawn first into a buffer: disks in
-    // order of increasing rate, so fast (cluster-core) particles stay visible.
+    // Overlapping spheres of a slab need their outlines to be told apart.
+    let outline = radius >= if slab.is_some() { 2.5 } else { 4.0 };
+    // Pixels of the picture area, drawn first into a buffer.
     let mut pixels = vec![[255u8; 3]; (AREA * AREA) as usize];
-    let mut order: Vec<usize> = (0..snap.len()).collect();
-    order.sort_by(|&a, &b| snap.collision_rate[a].total_cmp(&snap.collision_rate[b]));
     let reach = 0.5 * snap.diameter;
     for &i in &order {
         let rate = snap.collision_rate[i];
@@ -153,7 +203,11 @@ pub fn render_png(path: &Path, snap: &Snapshot, title: &str, view: View) -> anyh
     let font = (FONT, 20).into_font();
     let small = (FONT, 16).into_font();
     root.draw(&Text::new(title.to_string(), (m, 10), font.clone())).map_err(|e| err(&e))?;
-    let extent = format!("x {:.1}–{:.1}, y {:.1}–{:.1} (σ = {})", vx0, vx0 + vside, vy0, vy0 + vside, snap.diameter);
+    let mut extent = format!("x {:.1}–{:.1}, y {:.1}–{:.1}", vx0, vx0 + vside, vy0, vy0 + vside);
+    if let Some(s) = slab {
+        extent += &format!(", z {:.1}–{:.1} ({} spheres, seen along z)", s.z0 - s.half, s.z0 + s.half, order.len());
+    }
+    extent += &format!(" (σ = {})", snap.diameter);
     root.draw(&Text::new(extent, (m, m + a + 12), small.clone())).map_err(|e| err(&e))?;
     // Colour bar: bottom = lo, top = hi, log ticks at 1, 2, 5 × 10^k.
     let bx = m + a + 40;
@@ -172,9 +226,10 @@ pub fn render_png(path: &Path, snap: &Snapshot, title: &str, view: View) -> anyh
     }
     root.draw(&Text::new("collision rate", (bx - 10, m + a + 12), small.clone())).map_err(|e| err(&e))?;
     root.draw(&Text::new("per unit time", (bx - 10, m + a + 30), small.clone())).map_err(|e| err(&e))?;
-    let idle_y = m + a + 14;
-    root.draw(&Rectangle::new([(m + 430, idle_y), (m + 444, idle_y + 14)], IDLE.filled())).map_err(|e| err(&e))?;
-    root.draw(&Text::new("no collision in the window", (m + 450, idle_y - 1), small)).map_err(|e| err(&e))?;
+    // Below the extent, or on a line of its own under a slab's longer one.
+    let (idle_x, idle_y) = if slab.is_some() { (m, m + a + 32) } else { (m + 430, m + a + 14) };
+    root.draw(&Rectangle::new([(idle_x, idle_y), (idle_x + 14, idle_y + 14)], IDLE.filled())).map_err(|e| err(&e))?;
+    root.draw(&Text::new("no collision in the window", (idle_x + 20, idle_y - 1), small)).map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e)).with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
 }
@@ -222,5 +277,33 @@ mod tests {
         assert_eq!(format_tick(0.25), "0.25");
         assert_eq!(format_tick(20.0), "20");
         assert_eq!(turbo(0.0), RGBColor(35, 23, 27));
+    }
+
+    /// A slab keeps the centres within half its thickness of the
+    /// mid-plane, periodic images included, and orders them back to front.
+    #[test]
+    fn a_slab_holds_the_spheres_about_the_mid_plane() {
+        let l = 10.0;
+        let zs = [5.0, 0.2, 6.4, 3.6, 9.9, 6.6, 5.5];
+        let snap = Snapshot {
+            lattice: [l, 0.0, 0.0, 0.0, l, 0.0, 0.0, 0.0, l],
+            pbc: [true; 3],
+            time: 1.0,
+            tau: 1.0,
+            diameter: 1.0,
+            species: vec!["A".into(); zs.len()],
+            positions: zs.iter().map(|&z| [1.0, 1.0, z]).collect(),
+            velocities: vec![[0.0; 3]; zs.len()],
+            collision_rate: vec![1.0; zs.len()],
+            radius: vec![0.5; zs.len()],
+            info: Vec::new(),
+        };
+        let slab = Slab::mid_plane(&snap, 3.0);
+        assert_eq!(slab, Slab { z0: 5.0, half: 1.5 });
+        // 3.6 (−1.4), 5.0, 5.5, 6.4 (+1.4); 6.6 is 1.6 away, 0.2 and 9.9 far.
+        assert_eq!(drawing_order(&snap, Some(slab)), vec![3, 0, 6, 2]);
+        let edge = Slab { z0: 0.5, half: 0.7 };
+        assert_eq!(drawing_order(&snap, Some(edge)), vec![4, 1]);
+        assert_eq!(drawing_order(&snap, None).len(), zs.len());
     }
 }

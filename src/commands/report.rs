@@ -22,6 +22,9 @@ pub const COMPOSITES: &[(&str, &[&str])] = &[
     // Figs. 1, 3, 4, 5: the 2D cluster-growth runs, one per restitution,
     // and the saturation regime over replicas.
     ("fig1", &["fig1-r0.99", "fig1-r0.95", "fig1-r0.9", "fig1-r0.8", "fig1-saturation"]),
+    // Cluster growth in 3D over replicas, beside the 2D runs at the same r:
+    // the paper's "independently of r and D".
+    ("fig1-3d", &["fig1-3d-r0.9", "fig1-3d-r0.8", "fig1-r0.9", "fig1-r0.8"]),
 ];
 
 /// Other names of a composite: Fig. 4 comes from the runs of Fig. 1.

@@ -62,6 +62,13 @@ fn table() -> Vec<(&'static str, String, Vec<&'static str>)> {
         ("snapshots with r = 1", "dim = 3\nparticles = 1000\nvolume_fraction = 0.25\nrestitution = 1.0\n[stop]\ntime = 5.0\n[output]\nsnapshots = [1.0]\n".to_string(), vec!["`output.snapshots = [1.0]`", "restitution = 1"]),
         ("zoom of two numbers", format!("{BASE}{stop}[output]\nsnapshots = [1.0]\nsnapshot_zoom = [0.5, 0.5]\n"), vec!["`output.snapshot_zoom = [0.5, 0.5]`", "[x0, y0, side]"]),
         ("zoom without snapshots", format!("{BASE}{stop}[output]\nsnapshot_zoom = [0.5, 0.0, 0.5]\n"), vec!["`output.snapshot_zoom = [0.5, 0.0, 0.5]`", "no effect without `output.snapshots`"]),
+        // BASE's box: 1000 spheres at ν = 0.25 give L = 12.79 σ.
+        ("slab thicker than the box", format!("{BASE}{stop}[output]\nsnapshots = [1.0]\nsnapshot_slab = 20.0\n"), vec!["`output.snapshot_slab = 20`", "(0, 12.7", "diameters"]),
+        ("slab of zero thickness", format!("{BASE}{stop}[output]\nsnapshots = [1.0]\nsnapshot_slab = 0.0\n"), vec!["`output.snapshot_slab = 0`", "must lie in (0,"]),
+        ("slab in 2D", format!("dim = 2\nparticles = 1000\nvolume_fraction = 0.25\nrestitution = 0.9\n{stop}[output]\nsnapshots = [1.0]\nsnapshot_slab = 3.0\n"), vec!["`output.snapshot_slab = 3`", "dim is 2"]),
+        ("slab without snapshots", format!("{BASE}{stop}[output]\nsnapshot_slab = 3.0\n"), vec!["output.snapshot_slab", "no effect without `output.snapshots`"]),
+        ("xyz choice without snapshots", format!("{BASE}{stop}[output]\nsnapshot_xyz = \"last\"\n"), vec!["output.snapshot_xyz", "no effect without `output.snapshots`"]),
+        ("unknown xyz choice", format!("{BASE}{stop}[output]\nsnapshots = [1.0]\nsnapshot_xyz = \"first\"\n"), vec!["unknown variant `first`", "all", "last"]),
         ("negative temperature", format!("{BASE}temperature = -1.0\n{stop}"), vec!["`temperature = -1`", "positive"]),
     ]
 }

@@ -1,7 +1,8 @@
 //! The runner's spatial observables: cluster statistics on the
 //! sampling grid (`clusters.csv`), the cluster-size distribution at the
 //! snapshot times and at the end (`cluster_sizes.csv`), and snapshots
-//! (`snapshots/tau_<τ>.xyz`, plus `.png` and `_zoom.png` in 2D).
+//! (`snapshots/tau_<τ>.xyz`, `.png` and `_zoom.png`; in 3D the PNG shows
+//! a slab about the mid-plane).
 //!
 //! Taken from one engine: the first of `ed`, `md` in the scene's `engines`.
 //! Computed only when the scene asks (`[observe] clusters`,
@@ -15,9 +16,10 @@ use crate::checkpoint::{load_row, load_table, save_row, save_table};
 use anyhow::Context;
 use hardsoft_core::clusters::find_clusters;
 use hardsoft_core::scene::EngineKind;
+use hardsoft_core::scene::SnapshotXyz;
 use hardsoft_core::xyz::Snapshot;
 use hardsoft_core::{CheckpointError, Dec, Enc, Engine, Scene};
-use hardsoft_reports::snapshot::{render_png, View};
+use hardsoft_reports::snapshot::{render_png, Slab, View};
 use hardsoft_series::folder::replica_mean;
 use hardsoft_series::{num, write_atomic, Cell, Table};
 use hardsoft_series::{snapshot_times, Grid};
@@ -201,28 +203,32 @@ impl SpatialObserver {
         std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let snap = Snapshot::from_state(state, tau, rates, &[("rate_window", num(window)), ("dim", D.to_string())]);
         let stem = format!("tau_{tau}");
-        let xyz = dir.join(format!("{stem}.xyz"));
-        write_atomic(&xyz, snap.to_text().as_bytes())?;
-        self.files.push(format!("{SNAPSHOT_DIR}/{stem}.xyz"));
-        if D == 2 {
-            let title = format!(
-                "τ = {tau}, t = {:.4}, N = {}, r = {}: collision rate over the last {:.3}",
-                state.time,
-                state.len(),
-                scene.restitution,
-                window
-            );
-            let mut views = vec![(format!("{stem}.png"), View::WHOLE, title.clone())];
-            if let Some(z) = self.zoom {
-                views.push((format!("{stem}_zoom.png"), z, format!("zoom, {title}")));
-            }
-            for (name, view, title) in views {
-                // Drawn to a temporary name and renamed: atomic like every output.
-                let tmp = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
-                render_png(&tmp, &snap, &title, view)?;
-                std::fs::rename(&tmp, dir.join(&name)).with_context(|| format!("cannot write {name}"))?;
-                self.files.push(format!("{SNAPSHOT_DIR}/{name}"));
-            }
+        let last = scene.output.snapshots.last() == Some(&tau);
+        if scene.output.snapshot_xyz == SnapshotXyz::All || last {
+            let xyz = dir.join(format!("{stem}.xyz"));
+            write_atomic(&xyz, snap.to_text().as_bytes())?;
+            self.files.push(format!("{SNAPSHOT_DIR}/{stem}.xyz"));
+        }
+        // 3D: a slab about the mid-plane, seen along z.
+        let slab = (D == 3).then(|| Slab::mid_plane(&snap, scene.output.slab() * scene.diameter));
+        let what = if slab.is_some() { format!(", slab {} σ thick", scene.output.slab()) } else { String::new() };
+        let title = format!(
+            "τ = {tau}, t = {:.4}, N = {}, r = {}{what}: collision rate over the last {:.3}",
+            state.time,
+            state.len(),
+            scene.restitution,
+            window
+        );
+        let mut views = vec![(format!("{stem}.png"), View::WHOLE, title.clone())];
+        if let Some(z) = self.zoom {
+            views.push((format!("{stem}_zoom.png"), z, format!("zoom, {title}")));
+        }
+        for (name, view, title) in views {
+            // Drawn to a temporary name and renamed: atomic like every output.
+            let tmp = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
+            render_png(&tmp, &snap, &title, view, slab)?;
+            std::fs::rename(&tmp, dir.join(&name)).with_context(|| format!("cannot write {name}"))?;
+            self.files.push(format!("{SNAPSHOT_DIR}/{name}"));
         }
         Ok(())
     }

@@ -10,8 +10,8 @@ mod validate;
 pub use model::Scene;
 pub use sections::{
     Calibrate, CalibrateEnergy, EdSection, EngineKind, Init, LammpsSection, LiggghtsSection, Limits, MdSection,
-    MdStart, Observe, OneOrList, Output, Param, Spacing, StartLattice, Stop, StopAt, Trajectory, TrajectoryFormat,
-    COMPRESSED_FROM, DEFAULT_CLUSTER_GAP,
+    MdStart, Observe, OneOrList, Output, Param, SnapshotXyz, Spacing, StartLattice, Stop, StopAt, Trajectory,
+    TrajectoryFormat, COMPRESSED_FROM, DEFAULT_CLUSTER_GAP, DEFAULT_SNAPSHOT_SLAB,
 };
 pub use sweep::Case;
 pub use validate::{

@@ -516,6 +516,16 @@ pub struct Output {
     /// box side (the square `[x0, x0 + side] × [y0, y0 + side]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub snapshot_zoom: Option<Vec<f64>>,
+    /// Which snapshots also get their extended-XYZ frame: `all` (default)
+    /// or `last` (only the last snapshot time; a 3D frame of 10^6
+    /// particles is ~170 MB, while its slab PNG is small).
+    #[serde(default, skip_serializing_if = "SnapshotXyz::is_default")]
+    pub snapshot_xyz: SnapshotXyz,
+    /// 3D: thickness, in diameters, of the slab the PNG of a snapshot
+    /// shows (centred on the box's mid-plane z = L/2; default
+    /// [`DEFAULT_SNAPSHOT_SLAB`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub snapshot_slab: Option<f64>,
     /// Wall-clock minutes between checkpoints of a run in progress (also
     /// written on SIGINT/SIGTERM; `hardsoft run --resume DIR` continues).
     #[serde(default = "default_checkpoint_minutes", skip_serializing_if = "is_default_checkpoint_minutes")]
@@ -524,6 +534,32 @@ pub struct Output {
     /// (`trajectory-<engine>.xyz` or `.lammpstrj`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trajectory: Option<Trajectory>,
+}
+
+/// Which snapshot times write an extended-XYZ frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SnapshotXyz {
+    #[default]
+    All,
+    Last,
+}
+
+impl SnapshotXyz {
+    fn is_default(&self) -> bool {
+        *self == SnapshotXyz::All
+    }
+}
+
+/// Slab thickness of a 3D snapshot's PNG, in diameters: a few layers, so
+/// that a cluster reads as a dense patch and the gas between as sparse.
+pub const DEFAULT_SNAPSHOT_SLAB: f64 = 3.0;
+
+impl Output {
+    /// The slab thickness of a 3D snapshot's PNG, in diameters.
+    pub fn slab(&self) -> f64 {
+        self.snapshot_slab.unwrap_or(DEFAULT_SNAPSHOT_SLAB)
+    }
 }
 
 /// The file format of a trajectory.
@@ -581,6 +617,8 @@ impl Default for Output {
             spacing: default_spacing(),
             snapshots: Vec::new(),
             snapshot_zoom: None,
+            snapshot_xyz: SnapshotXyz::All,
+            snapshot_slab: None,
             checkpoint_minutes: default_checkpoint_minutes(),
             trajectory: None,
         }

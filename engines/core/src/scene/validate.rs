@@ -510,6 +510,27 @@ impl Scene {
                 ));
             }
         }
+        if let Some(w) = self.output.snapshot_slab {
+            let side = self.pbox().length / self.diameter;
+            if self.dim != 3 {
+                return Err(invalid("output.snapshot_slab", w, "is the slab of a 3D snapshot's PNG; dim is 2"));
+            }
+            if !w.is_finite() || w <= 0.0 || w > side {
+                return Err(invalid(
+                    "output.snapshot_slab",
+                    w,
+                    format!("must lie in (0, {side:.4}] (diameters; the box side is {side:.4} of them)"),
+                ));
+            }
+        }
+        for (key, set) in [
+            ("output.snapshot_slab", self.output.snapshot_slab.is_some()),
+            ("output.snapshot_xyz", self.output.snapshot_xyz != super::SnapshotXyz::All),
+        ] {
+            if set && snaps.is_empty() {
+                return Err(invalid(key, "(set)", "has no effect without `output.snapshots`"));
+            }
+        }
         if snaps.is_empty() {
             return Ok(());
         }
