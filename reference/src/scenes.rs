@@ -37,6 +37,8 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("calibrate-map-2d", include_str!("../scenes/calibrate-map-2d.toml")),
     // The measurement behind the ED-against-J checks (docs/physics.md).
     ("j-error", include_str!("../scenes/j-error.toml")),
+    // The same measurement at nu = 0.1, 0.25, 0.4 (`--set volume_fraction`).
+    ("j-dense", include_str!("../scenes/j-dense.toml")),
 ];
 
 /// A built-in scene's file as it is, comments included (`hardsoft scenes

@@ -63,10 +63,13 @@ pub fn single(d: &RunData, g: &Regimes) -> Exponent {
     entry(d, fit)
 }
 
+/// A curve `(τ, value)`.
+type Curve = Vec<(f64, f64)>;
+
 /// Each replica's regimes, with its E(τ) and m_x(τ) for the plot.
 pub struct Replicas<'a> {
     pub data: &'a RunData,
-    pub each: Vec<(Regimes, Vec<(f64, f64)>, Vec<(f64, f64)>)>,
+    pub each: Vec<(Regimes, Curve, Curve)>,
 }
 
 /// Reads and measures every replica of a replicated cluster run.

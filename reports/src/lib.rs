@@ -422,7 +422,9 @@ fn scene_sections(
     let at = Where { prefix, plots, stem, theory: &theory };
     out.push(energy_section(run, &at)?);
     let ed_tc: Vec<&CaseData> = run.cases.iter().filter(|c| c.ed_tau_c0 > 0.0 && c.engine("ed").is_some()).collect();
-    if scene.dim == 3 && !ed_tc.is_empty() {
+    // The J equation is the homogeneous gas's: a clustering run leaves it
+    // (fc_section says so).
+    if scene.dim == 3 && !ed_tc.is_empty() && !scene.observe.clusters {
         out.push(left_section(run, &ed_tc, &at, findings)?);
     }
     let multi: Vec<&CaseData> = run.cases.iter().filter(|c| c.engines.len() >= 2).collect();
@@ -770,9 +772,9 @@ fn fc_section(run: &RunData, at: &Where) -> anyhow::Result<Section> {
         }
     }
     let note = if run.scene.observe.clusters {
-        " This run observes clusters: it is made to leave the homogeneous state Eq. (6) describes, so the equation \
-         is shown but not checked on it (shear modes carry part of E as collective flow and lower f_c below \
-         √E/t_E(0) first, clusters raise it later)."
+        " This run observes clusters: it is made to leave the homogeneous state that Eq. (6) and the J equation \
+         (Eqs. 7–8) describe, so Eq. (6) is shown but neither is checked on it (shear modes carry part of E as \
+         collective flow and lower f_c below √E/t_E(0) first, clusters raise it later)."
     } else {
         ""
     };
