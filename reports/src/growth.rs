@@ -42,6 +42,8 @@ pub struct PowerFit {
     /// The slopes of the two halves of the window (in ln τ): their spread
     /// shows how far the decay is from one power law there.
     pub halves: (f64, f64),
+    /// The least-squares standard error of the second half's slope.
+    pub late_se: f64,
 }
 
 impl PowerFit {
@@ -75,8 +77,9 @@ pub fn power_fit(tau: &[f64], e: &[f64], lo: f64, hi: f64) -> Option<PowerFit> {
     let mid = 0.5 * (lo.ln() + hi.ln());
     let first: Vec<(f64, f64)> = pts.iter().copied().filter(|p| p.0 <= mid).collect();
     let second: Vec<(f64, f64)> = pts.iter().copied().filter(|p| p.0 >= mid).collect();
-    let halves = (slope_fit(&first)?.0, slope_fit(&second)?.0);
-    Some(PowerFit { lo, hi, samples: pts.len(), slope, se, halves })
+    let late = slope_fit(&second)?;
+    let halves = (slope_fit(&first)?.0, late.0);
+    Some(PowerFit { lo, hi, samples: pts.len(), slope, se, halves, late_se: late.1 })
 }
 
 /// The regimes of one run.

@@ -32,11 +32,18 @@ pub struct Fit {
     /// Replicas with a growth window (1 for a single run).
     pub replicas: usize,
     pub slope: f64,
-    /// One standard uncertainty: the fit's ([`super::growth::PowerFit::uncertainty`])
-    /// for one run, the standard error over replicas otherwise.
+    /// One standard uncertainty, by the rule of [`super::growth::PowerFit::uncertainty`]:
+    /// the larger of the statistical error (least squares for one run,
+    /// the standard error over replicas) and half the difference of the
+    /// window halves' slopes (averaged over replicas), since replicas
+    /// average the noise away but not the curvature of ln E against ln τ.
     pub sigma: f64,
     /// The fit window (τ), or the range of the replicas' windows.
     pub window: (f64, f64),
+    /// The slopes of the window's first and second halves (means over
+    /// replicas) and the second's standard error (least squares for one
+    /// run, which understates it; over replicas otherwise).
+    pub halves: (f64, f64, f64),
 }
 
 impl Fit {
@@ -58,8 +65,13 @@ fn entry(d: &RunData, fit: Option<Fit>) -> Exponent {
 
 /// The growth exponent of a single run, from its regimes.
 pub fn single(d: &RunData, g: &Regimes) -> Exponent {
-    let fit =
-        g.growth.as_ref().map(|f| Fit { replicas: 1, slope: f.slope, sigma: f.uncertainty(), window: (f.lo, f.hi) });
+    let fit = g.growth.as_ref().map(|f| Fit {
+        replicas: 1,
+        slope: f.slope,
+        sigma: f.uncertainty(),
+        window: (f.lo, f.hi),
+        halves: (f.halves.0, f.halves.1, f.late_se),
+    });
     entry(d, fit)
 }
 
@@ -103,17 +115,27 @@ impl Replicas<'_> {
 }
 
 /// The mean over replicas of their growth exponents (those with a window),
-/// the standard error over them as its uncertainty; `None` below two: no
-/// spread to take the uncertainty from.
+/// with the uncertainty of [`Fit::sigma`] and the interval over replicas;
+/// `None` below two: no spread to take the standard error from.
 pub fn mean_fit<'a>(replicas: impl Iterator<Item = &'a Regimes>) -> Option<(Fit, Interval)> {
     let fits: Vec<_> = replicas.filter_map(|g| g.growth.as_ref()).collect();
     if fits.len() < 2 {
         return None;
     }
     let iv = interval(&fits.iter().map(|f| f.slope).collect::<Vec<_>>());
+    let early = interval(&fits.iter().map(|f| f.halves.0).collect::<Vec<_>>());
+    let late = interval(&fits.iter().map(|f| f.halves.1).collect::<Vec<_>>());
+    let curvature = fits.iter().map(|f| 0.5 * (f.halves.0 - f.halves.1).abs()).sum::<f64>() / fits.len() as f64;
     let lo = fits.iter().map(|f| f.lo).fold(f64::INFINITY, f64::min);
     let hi = fits.iter().map(|f| f.hi).fold(0.0, f64::max);
-    Some((Fit { replicas: fits.len(), slope: iv.mean, sigma: iv.se, window: (lo, hi) }, iv))
+    let fit = Fit {
+        replicas: fits.len(),
+        slope: iv.mean,
+        sigma: iv.se.max(curvature),
+        window: (lo, hi),
+        halves: (early.mean, late.mean, late.se),
+    };
+    Some((fit, iv))
 }
 
 /// The section of one replicated run: a figure of every replica, the
@@ -193,7 +215,7 @@ pub fn section(rep: &Replicas, plots: &Path, findings: &mut Vec<String>) -> anyh
         })
         .collect();
     s.para(format!(
-        "Each replica measured as a single run is (the regimes section above says how): the τ at which it \
+        "Each replica is measured as a single run (the regimes section above says how): the τ at which it \
          leaves the HCS, its cluster-growth exponent and window, its exponent after m_x saturates, and its m_x \
          plateau over τ ≥ {} (mean ± standard deviation of the samples).",
         g3(rep.each.first().map_or(0.0, |e| e.0.tau_stop) / LATE_WINDOW)
@@ -214,18 +236,27 @@ pub fn section(rep: &Replicas, plots: &Path, findings: &mut Vec<String>) -> anyh
             let leave: Vec<f64> = rep.each.iter().filter_map(|e| e.0.tau_leave).collect();
             let li = interval(&leave);
             format!(
-                "r = {} ({}D, N = {}, {} of {m} replicas with a growth window): a = {:.2} ± {:.2} (95 % Student-t \
-                 over the replicas; standard error {:.2}), {} the paper's −1 ({:.1} standard errors away); the HCS \
-                 is left at τ = {} ± {} (mean ± standard error)",
+                "r = {} ({}D, N = {}, {} of {m} replicas with a growth window): a = {:.2} ± {:.2}, {} the paper's \
+                 −1 ({:.1} σ away). The standard error over the replicas is only {:.3} (95 % Student-t {:.2}), but \
+                 E is not one power law in the window: its halves decay as τ^{:.2} and τ^{:.2} on average, and \
+                 half their difference is the uncertainty, as for one run. The second half, past the crossover \
+                 from the HCS: a = {:.3} ± {:.3} (standard error over replicas), {:.1} of them from −1. The HCS is \
+                 left at τ = {} ± {} (mean ± standard error)",
                 d.scene.restitution,
                 d.scene.dim,
                 d.scene.particles,
                 x.replicas,
-                iv.mean,
-                iv.half,
-                iv.se,
-                if (iv.mean + 1.0).abs() <= iv.half { "consistent with" } else { "not consistent with" },
+                x.slope,
+                x.sigma,
+                if x.z(-1.0).abs() <= 2.0 { "consistent with" } else { "not consistent with" },
                 x.z(-1.0).abs(),
+                iv.se,
+                iv.half,
+                x.halves.0,
+                x.halves.1,
+                x.halves.1,
+                x.halves.2,
+                ((x.halves.1 + 1.0) / x.halves.2.max(1e-12)).abs(),
                 g3(li.mean),
                 g3(li.se)
             )
@@ -274,21 +305,25 @@ pub fn dimensions_section(all: &[Exponent], findings: &mut Vec<String>) -> Optio
     let mut s = Section::new("Cluster growth: 2D beside 3D");
     s.para(
         "The paper: in the cluster-growth regime E ∝ τ^−1 \"independently of r and D\". The exponent of each run \
-         (fit uncertainty) or replicated run (mean over replicas, standard error over them), its distance from \
-         −1 in those uncertainties, and, at each restitution run in both dimensions, 3D minus 2D with the two \
-         uncertainties combined in quadrature.",
+         or replicated run (the mean over replicas), with one uncertainty by one rule: the larger of the \
+         statistical error (the fit's for one run, the standard error over replicas) and half the difference of \
+         the slopes of the window's halves; its distance from −1 in that uncertainty; and, at each restitution \
+         run in both dimensions, 3D minus 2D with the two uncertainties combined in quadrature. The second half's \
+         slope shows the decay past the crossover from the HCS (its error: least squares for one run, which \
+         understates it, the standard error over replicas otherwise).",
     );
     let rows = v
         .iter()
         .map(|x| {
-            let (a, w, z, k) = match &x.fit {
+            let (a, late, w, z, k) = match &x.fit {
                 Some(f) => (
                     format!("{:.2} ± {:.2}", f.slope, f.sigma),
+                    format!("{:.3} ± {:.3}", f.halves.1, f.halves.2),
                     format!("{}–{}", g3(f.window.0), g3(f.window.1)),
                     format!("{:+.1}", f.z(-1.0)),
                     f.replicas.to_string(),
                 ),
-                None => ("no growth window".into(), "—".into(), "—".into(), "—".into()),
+                None => ("no growth window".into(), "—".into(), "—".into(), "—".into(), "—".into()),
             };
             vec![
                 format!("{}", x.restitution),
@@ -298,11 +333,12 @@ pub fn dimensions_section(all: &[Exponent], findings: &mut Vec<String>) -> Optio
                 a,
                 w,
                 z,
+                late,
                 x.name.clone(),
             ]
         })
         .collect();
-    s.table(&["r", "D", "N", "replicas", "exponent a", "window (τ)", "(a + 1)/σ", "run"], rows);
+    s.table(&["r", "D", "N", "replicas", "exponent a", "window (τ)", "(a + 1)/σ", "second half's a", "run"], rows);
     let mut verdicts = Vec::new();
     let mut rs: Vec<f64> = v.iter().map(|x| x.restitution).collect();
     rs.dedup();
@@ -368,11 +404,46 @@ mod tests {
         let (fit, iv) = mean_fit(reps.iter()).unwrap();
         // Each replica's fit finds its own slope; the mean and its standard
         // error are those of −0.9 … −1.2: −1.05 and √(0.0167/4) = 0.0645.
+        // Each is one power law in its window, so the halves agree and the
+        // spread over replicas is the uncertainty.
         assert_eq!(fit.replicas, 4);
         assert!((fit.slope + 1.05).abs() < 0.01, "{fit:?}");
-        assert!((fit.sigma - 0.0645).abs() < 0.005, "{fit:?}");
+        assert!((iv.se - 0.0645).abs() < 0.005, "{iv:?}");
+        assert!((fit.sigma - iv.se).abs() < 1e-12, "{fit:?}");
+        assert!((fit.halves.1 - fit.slope).abs() < 0.02, "{fit:?}");
         assert!((iv.half / iv.se - 3.182).abs() < 0.01);
         assert!(mean_fit(reps[..1].iter()).is_none(), "one replica gives no spread");
+    }
+
+    /// E(τ): Eq. (4) to τ = 10, then `τ^-1.5` to τ = 100 and `τ^-1` on.
+    fn bent(shift: f64) -> Regimes {
+        let tau: Vec<f64> = (1..=300).map(|k| 10f64.powf(-1.0 + 5.0 * k as f64 / 300.0)).collect();
+        let e: Vec<f64> = tau
+            .iter()
+            .map(|&t| match t {
+                t if t < 10.0 => haff_energy(t),
+                t if t < 100.0 => haff_energy(10.0) * (t / 10.0).powf(-1.5 - shift),
+                t => haff_energy(10.0) * 10f64.powf(-1.5 - shift) * (t / 100.0).powf(-1.0 - shift),
+            })
+            .collect();
+        let mx: Vec<f64> = tau.iter().map(|&t| 0.5 * (t / 1000.0).min(1.0)).collect();
+        regimes(&tau, &e, Some((&tau, &mx)))
+    }
+
+    #[test]
+    fn replicas_average_the_noise_away_but_not_the_curvature() {
+        // Four replicas bent alike (−1.5, then −1) differ by ±0.01: their
+        // standard error is ≈ 0.006, but the halves differ by ≈ 0.5, so
+        // the uncertainty is half that, as for one run.
+        let reps: Vec<Regimes> = [-0.01, 0.0, 0.005, 0.01].iter().map(|&d| bent(d)).collect();
+        let (fit, iv) = mean_fit(reps.iter()).unwrap();
+        assert!(iv.se < 0.01, "{iv:?}");
+        let curvature = 0.5 * (fit.halves.0 - fit.halves.1).abs();
+        assert!(curvature > 0.1, "{fit:?}");
+        assert!((fit.sigma - curvature).abs() < 0.02, "{fit:?}");
+        assert!(fit.halves.0 < fit.slope && fit.slope < fit.halves.1, "{fit:?}");
+        assert!((fit.halves.1 + 1.0).abs() < 0.1, "late half near the τ^-1 leg: {fit:?}");
+        assert!(fit.halves.2 < 0.01, "late-half spread over replicas: {fit:?}");
     }
 
     fn exponent(dim: usize, slope: f64, sigma: f64) -> Exponent {
@@ -381,7 +452,7 @@ mod tests {
             restitution: 0.9,
             particles: 1000,
             name: format!("run-{dim}d"),
-            fit: Some(Fit { replicas: 4, slope, sigma, window: (10.0, 1000.0) }),
+            fit: Some(Fit { replicas: 4, slope, sigma, window: (10.0, 1000.0), halves: (slope, slope, sigma) }),
         }
     }
 
