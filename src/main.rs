@@ -251,6 +251,10 @@ enum Command {
         /// No progress lines (the gates are still printed).
         #[arg(long)]
         quiet: bool,
+        /// Print the suite's gates (id, metric, tolerance, scenes, reason)
+        /// and run nothing, like pytest's `--collect-only`.
+        #[arg(long)]
+        list: bool,
     },
     /// Time one engine on a freshly prepared gas (state preparation and
     /// engine set-up outside the timed part): ED in binary collisions per
@@ -659,12 +663,16 @@ fn real_main() -> anyhow::Result<bool> {
             println!("{deck}");
             Ok(true)
         }
-        Command::Validate { suite, out, junit, quiet: _ } => {
+        Command::Validate { suite, out, junit, quiet: _, list } => {
             let (s, name) = match suite {
                 SuiteChoice::Ci => (gates::Suite::Ci, "ci"),
                 SuiteChoice::Full => (gates::Suite::Full, "full"),
                 SuiteChoice::Stress => (gates::Suite::Stress, "stress"),
             };
+            if list {
+                print!("{}", gates::list(s));
+                return Ok(true);
+            }
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("validate-{name}")));
             // Each gate as it finishes (a suite takes minutes).
             let v = gates::validate_with(s, &out, gates::Faults::default(), None, &mut |g| {

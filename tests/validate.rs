@@ -66,7 +66,7 @@ fn ci_suite_passes_and_every_fault_fails_its_gate() {
         assert!(g["reason"].as_str().unwrap().len() > 20, "gate {} has no reason", g["id"]);
     }
 
-    let cases: [(&str, Faults, &[&str]); 3] = [
+    let cases: [(&str, Faults, &[&str]); 4] = [
         (
             "wrong-restitution-in-theory",
             Faults { theory_restitution_offset: -0.01, ..Faults::default() },
@@ -78,6 +78,9 @@ fn ci_suite_passes_and_every_fault_fails_its_gate() {
             Faults { break_tc_rule: true, ..Faults::default() },
             &["ed-tc-j-0.03", "ed-tc-j-0.1", "ed-tc-j-0.3"],
         ),
+        // Ten times C0's stated uncertainty: 0.6 % of P_AHY at ν = 0.8,
+        // against a bound of about 0.2 %.
+        ("wrong-ahy-constant", Faults { ahy_c0_offset: 0.1, ..Faults::default() }, &["ed-eos-2d-dense"]),
     ];
     // A gate whose run fails is an error in summary.json and the JUnit
     // file; every other gate is still measured (and passes, as above).
@@ -124,4 +127,30 @@ fn ci_suite_passes_and_every_fault_fails_its_gate() {
             assert!(!g.passed, "{name}: gate {id} passed ({} ≤ {})", g.value, g.tolerance);
         }
     }
+}
+
+#[test]
+fn list_names_every_gate_of_the_suite_and_runs_nothing() {
+    let cwd = tempfile::tempdir().unwrap();
+    for (suite, s) in [("ci", Suite::Ci), ("full", Suite::Full)] {
+        let o = Command::new(env!("CARGO_BIN_EXE_hardsoft"))
+            .args(["validate", "--suite", suite, "--list"])
+            .current_dir(cwd.path())
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+        let ids: Vec<&str> =
+            stdout.lines().filter(|l| !l.starts_with(' ')).filter_map(|l| l.split_whitespace().next()).collect();
+        let table: Vec<String> = hardsoft_checks::gates::suite(s).into_iter().map(|g| g.id).collect();
+        assert_eq!(ids[..ids.len() - 1], table.iter().map(String::as_str).collect::<Vec<_>>()[..], "{stdout}");
+        assert!(stdout.ends_with(&format!("{} gates\n", table.len())), "{stdout}");
+        // Every gate is followed by its reason.
+        assert_eq!(stdout.lines().filter(|l| l.starts_with("    ")).count(), table.len(), "{stdout}");
+    }
+    let full = hardsoft_checks::gates::suite(Suite::Full).into_iter().map(|g| g.id).collect::<Vec<_>>();
+    for id in GATES.iter().chain(&["ed-haff-3d-large", "ed-haff-3d-dense"]) {
+        assert!(full.iter().any(|g| g == id), "{id} missing from the full suite");
+    }
+    assert_eq!(std::fs::read_dir(cwd.path()).unwrap().count(), 0, "--list wrote files");
 }

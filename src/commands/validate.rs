@@ -282,6 +282,40 @@ pub fn line(g: &GateResult) -> String {
     }
 }
 
+/// The gates of `suite` without running them, as `--list` prints them:
+/// per gate its id, metric, the measured part of its tolerance and the
+/// scenes it runs, then the reason for the tolerance (`{…}` marks a number
+/// a run fills in); for the stress suite its rows.
+pub fn list(suite: Suite) -> String {
+    let mut s = String::new();
+    if suite == Suite::Stress {
+        let rows = hardsoft_runner::stress::rows();
+        for r in &rows {
+            let expect = match &r.expect {
+                hardsoft_runner::stress::Expect::Pass { bound } => format!("passes with its value ≤ {bound:.3e}"),
+                hardsoft_runner::stress::Expect::Refuse { fragment } => format!("is refused (\"{fragment}\")"),
+            };
+            s.push_str(&format!("{:<28} {} {}: {expect}\n    {}\n", r.id, r.engine, r.metric, r.reason));
+        }
+        s.push_str(&format!("{} rows\n", rows.len()));
+        return s;
+    }
+    let table = gates::suite(suite);
+    for g in &table {
+        let runs = match &g.needs {
+            Needs::Runs(scenes) => {
+                format!("runs {}", scenes.iter().map(|x| x.name.as_str()).collect::<Vec<_>>().join(", "))
+            }
+            Needs::BinaryContacts { cases, phases } => {
+                format!("{} binary contacts over {phases} phases", cases.len())
+            }
+        };
+        s.push_str(&format!("{:<20} {}; tolerance {:.3e}; {runs}\n    {}\n", g.id, g.metric, g.tolerance, g.reason));
+    }
+    s.push_str(&format!("{} gates\n", table.len()));
+    s
+}
+
 /// The closing line: how many gates passed, failed and could not be
 /// measured.
 pub fn totals(results: &[GateResult]) -> String {

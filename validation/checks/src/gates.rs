@@ -30,6 +30,8 @@ pub struct Faults {
     pub md_steps_per_contact: Option<f64>,
     /// Runs the ED without the TC rule while the theory expects it.
     pub break_tc_rule: bool,
+    /// Added to Alder–Hoover–Young's C0 (1.90 ± 0.01) in `ed-eos-2d-dense`.
+    pub ahy_c0_offset: f64,
     /// The run of this gate scene fails (every gate that reads it must be
     /// reported as an error, and the others still run).
     pub fail_scene: Option<&'static str>,
@@ -641,6 +643,8 @@ fn eos_2d_dense_gate() -> Gate {
             for ((nu, gated), dir) in EOS_2D_DENSE_POINTS.into_iter().zip(input.dirs) {
                 let (p, se) = mean_pressure(dir, 2)?;
                 let (ahy, ahy_se) = theory::pressure_ahy_2d(nu);
+                // C0 enters pV/(NkT) as an additive constant.
+                let ahy = ahy + input.faults.ahy_c0_offset;
                 let bound = 2.0 * ahy_se + 3.0 * se;
                 let ratio = (p - ahy).abs() / bound;
                 if gated {
