@@ -170,8 +170,12 @@ def test_ctrl_c_in_a_long_advance_leaves_the_engine_usable():
     timer = threading.Timer(0.3, _thread.interrupt_main)
     timer.start()
     begun = time.monotonic()
-    with pytest.raises(KeyboardInterrupt):
-        a.advance(t_far)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            a.advance(t_far)
+    finally:
+        # Should the call end first, no stray interrupt may hit pytest.
+        timer.cancel()
     timer.join()
     assert time.monotonic() - begun < 3, "Ctrl-C was noticed late"
     assert 0 < a.time < t_far and a.collisions > 0
@@ -186,11 +190,18 @@ def test_ctrl_c_in_a_long_advance_leaves_the_engine_usable():
 
 def test_ctrl_c_in_a_run_leaves_its_checkpoint_and_the_next_run_goes_on(tmp_path):
     out = tmp_path / "long"
+    # N = 8000 to τ = 10^5 at r = 0.99: (6/λ) ln(1 + τ) ≈ 3500 collisions
+    # per particle, 2.8·10^7 in all, tens of seconds on the fastest CPU
+    # measured (N = 1000 to τ = 1000 took under a second on a Zen 5): only
+    # the interrupt ends it.
+    long = small_scene(particles=8000, restitution=0.99, stop={"tau": 1e5})
     timer = threading.Timer(1.0, _thread.interrupt_main)
     timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        # Minutes of work: only the interrupt ends it.
-        hardsoft.run(small_scene(restitution=0.99, stop={"tau": 1000.0}), out=out)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            hardsoft.run(long, out=out)
+    finally:
+        timer.cancel()
     timer.join()
     assert (out / "checkpoint").is_dir() and not (out / "summary.json").exists()
     # The stop request is withdrawn: the next run in this process finishes.
